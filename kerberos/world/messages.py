@@ -85,7 +85,6 @@ class FrameRef:
     t_ns: int = TIME()
     width_px: int = rng(1, 8192)
     height_px: int = rng(1, 8192)
-    pan_rad: float = ANGLE()  # head pan angle at capture time (stereo only; 0 for the fisheye)
 
 
 # --- perception -------------------------------------------------------------------------

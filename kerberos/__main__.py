@@ -1,0 +1,5 @@
+import sys
+
+from kerberos.cli import main
+
+sys.exit(main())

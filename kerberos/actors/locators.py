@@ -1,0 +1,103 @@
+"""Ball locator actors: the stereo pipeline (seed 4.3.5) and the fisheye pipeline (4.4.2).
+
+They map frames from the grabbers' rings without copying, run the pure locators of
+``kerberos.world.vision`` and publish robot-local ball observations. A frame whose slot
+was overwritten while it was being processed (a torn read) is dropped, never used.
+"""
+
+from __future__ import annotations
+
+import logging
+
+from kerberos.actors.base import Actor, Out
+from kerberos.io.frames import FrameRing, ring_name
+from kerberos.world.pairing import StereoPairer
+from kerberos.world.pan import PanTracker
+from kerberos.world.vision.colors import ColorTable
+from kerberos.world.vision.locate import FisheyeBallLocator, StereoBallLocator
+
+log = logging.getLogger(__name__)
+
+
+class _RingReader:
+    """Attach camera rings lazily: a grabber may start after its readers."""
+
+    def __init__(self, robot: str) -> None:
+        self.robot = robot
+        self.rings: dict[str, FrameRing] = {}
+
+    def view(self, ref):
+        ring = self.rings.get(ref.camera)
+        if ring is None:
+            ring = self.rings[ref.camera] = FrameRing.attach(ring_name(self.robot, ref.camera))
+        return ring.read(ref.seq, ref.slot)
+
+    def close(self) -> None:
+        for r in self.rings.values():
+            r.close()
+        self.rings.clear()
+
+
+class StereoLocator(Actor):
+    name = "stereo_locator"
+    consumes = (("frame", {"camera": "left"}), ("frame", {"camera": "right"}), ("pan_state", {}))
+    produces = ("ball_stereo",)
+
+    async def start(self, ctx) -> None:
+        c = self.cfg
+        self.core = StereoBallLocator(c.robot, c.field, ColorTable.from_hsv(),
+                                      min_area_px=c.vision.stereo_min_area_px,
+                                      min_roundness=c.vision.min_roundness)
+        self.pairer = StereoPairer(max_dt_ns=int(1.15e9 / c.sim.camera_rate_hz))
+        self.pan = PanTracker(c.robot.pan_home_rad, c.robot.pan_max_speed_radps)
+        self.reader = _RingReader(ctx.bus.robot)
+
+    async def on_message(self, topic, msg, now_ns):
+        if topic == "pan_state":
+            self.pan.update(msg)
+            return []
+        pair = self.pairer.add(msg)
+        if pair is None:
+            return []
+        left, right = pair
+        vl, vr = self.reader.view(left), self.reader.view(right)
+        if vl is None or vr is None:
+            self.stats.frames_torn += 1
+            return []
+        obs = self.core.locate(vl.pixels, left.t_ns, vr.pixels, right.t_ns, self.pan.angle_at(left.t_ns), left.seq)
+        if not (vl.valid() and vr.valid()):
+            self.stats.frames_torn += 1  # overwritten while we read it: drop the result
+            return []
+        return [Out("ball_stereo", obs)]
+
+    async def stop(self) -> None:
+        if hasattr(self, "reader"):
+            self.reader.close()
+
+
+class FisheyeLocator(Actor):
+    name = "fisheye_locator"
+    consumes = (("frame", {"camera": "fisheye"}),)
+    produces = ("ball_fisheye",)
+
+    async def start(self, ctx) -> None:
+        c = self.cfg
+        self.core = FisheyeBallLocator(c.robot, c.field, ColorTable.from_hsv(),
+                                       min_area_px=c.vision.fisheye_min_area_px,
+                                       min_roundness=c.vision.min_roundness)
+        self.reader = _RingReader(ctx.bus.robot)
+
+    async def on_message(self, topic, msg, now_ns):
+        v = self.reader.view(msg)
+        if v is None:
+            self.stats.frames_torn += 1
+            return []
+        obs = self.core.locate(v.pixels, msg.t_ns, msg.seq)
+        if not v.valid():
+            self.stats.frames_torn += 1
+            return []
+        return [Out("ball_fisheye", obs)]
+
+    async def stop(self) -> None:
+        if hasattr(self, "reader"):
+            self.reader.close()

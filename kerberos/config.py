@@ -1,0 +1,156 @@
+"""Configuration: TOML with embedded defaults; an unknown key is an error naming the key.
+
+Every section is a frozen dataclass; a file only states what differs from the defaults.
+A simulated match is just another deploy file (``deploy/sim.toml``), the robot another
+(``deploy/robot.toml``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import tomllib
+import typing
+from dataclasses import dataclass
+from dataclasses import field as _field
+from typing import Any
+
+from kerberos.io.bus import BusConfig
+from kerberos.world.drive import DriveConfig
+from kerberos.world.field import FieldConfig
+from kerberos.world.planner import PlannerConfig
+from kerberos.world.robot import RobotConfig
+from kerberos.world.rps import RPSConfig
+
+ACTORS = ("grabber_left", "grabber_right", "grabber_fisheye", "stereo_locator", "fisheye_locator",
+          "rps", "planner", "pan", "kicker", "drive")
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot be used; the message names the key."""
+
+
+@dataclass(frozen=True, slots=True)
+class DevicesConfig:
+    """Where each device is: ``sim`` (the simulator's, found by name) or a real path."""
+
+    camera_left: str = "sim"
+    camera_right: str = "sim"
+    camera_fisheye: str = "sim"
+    wheel_port: str = "sim"
+    pan_port: str = "sim"
+    kicker_port: str = "sim"
+    baudrate: int = 115200
+
+
+@dataclass(frozen=True, slots=True)
+class VisionConfig:
+    stereo_min_area_px: int = 3
+    fisheye_min_area_px: int = 2
+    min_roundness: float = 35.0
+    ring_slots: int = 4
+
+
+@dataclass(frozen=True, slots=True)
+class LaunchConfig:
+    clock: str = "lockstep"  # or "realtime"
+    processes: bool = False  # one process per actor
+    actors: tuple[str, ...] = ACTORS
+    health_period_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.clock not in ("lockstep", "realtime"):
+            raise ConfigError(f"launch.clock must be 'lockstep' or 'realtime', got {self.clock!r}")
+        for a in self.actors:
+            if a not in ACTORS:
+                raise ConfigError(f"launch.actors: unknown actor {a!r}; known: {', '.join(ACTORS)}")
+
+
+@dataclass(frozen=True, slots=True)
+class SimConfig:
+    shots: int = 20
+    seed: int = 7
+    camera_rate_hz: float = 25.0
+    latency_ms: float = 40.0  # modelled frame-to-actuator latency in lockstep mode
+    physics_dt_ms: float = 2.0
+    shot_timeout_s: float = 6.0
+    pause_between_shots_s: float = 1.0
+    noise_sigma: float = 6.0
+    opponents: int = 2  # robots standing on the field besides the shooter
+    barrier_timeout_s: float = 5.0
+    scenario: str = ""  # path of a JSON scenario; empty: the seeded shot mix
+
+
+@dataclass(frozen=True, slots=True)
+class KerberosConfig:
+    bus: BusConfig = _field(default_factory=BusConfig)
+    launch: LaunchConfig = _field(default_factory=LaunchConfig)
+    devices: DevicesConfig = _field(default_factory=DevicesConfig)
+    field: FieldConfig = _field(default_factory=FieldConfig)
+    robot: RobotConfig = _field(default_factory=RobotConfig)
+    vision: VisionConfig = _field(default_factory=VisionConfig)
+    rps: RPSConfig = _field(default_factory=RPSConfig)
+    planner: PlannerConfig = _field(default_factory=PlannerConfig)
+    drive: DriveConfig = _field(default_factory=DriveConfig)
+    sim: SimConfig = _field(default_factory=SimConfig)
+
+
+def load(text: str | None = None, overrides: dict[str, Any] | None = None) -> KerberosConfig:
+    """Defaults, then the TOML ``text``, then ``overrides`` (``{"sim.shots": 5}`` style)."""
+    data: dict[str, Any] = {}
+    if text:
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"config is not valid TOML: {exc}") from None
+    for dotted, value in (overrides or {}).items():
+        section, _, name = dotted.partition(".")
+        data.setdefault(section, {})[name] = value
+    return build(KerberosConfig, data, "")
+
+
+def to_dict(cfg) -> dict[str, Any]:
+    """A config as plain data (for handing to child processes as JSON)."""
+    return {f.name: (to_dict(v) if dataclasses.is_dataclass(v := getattr(cfg, f.name)) else
+                     list(v) if isinstance(v, tuple) else v) for f in dataclasses.fields(cfg)}
+
+
+def build(cls, data: dict[str, Any], where: str):
+    """Build dataclass ``cls`` from ``data``; unknown or mistyped keys raise ConfigError."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where or 'config'}: expected a table, got {type(data).__name__}")
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls)]
+    kwargs = {}
+    for k, v in data.items():
+        path = f"{where}.{k}" if where else k
+        if k not in names:
+            near = difflib.get_close_matches(k, names, n=1)
+            hint = f" (did you mean {near[0]!r}?)" if near else ""
+            raise ConfigError(f"unknown config key {path!r}{hint}")
+        kwargs[k] = _value(hints[k], v, path)
+    try:
+        return cls(**kwargs)
+    except ConfigError:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{where or 'config'}: {exc}") from None
+
+
+def _value(t, v, path: str):
+    if dataclasses.is_dataclass(t):
+        return build(t, v, path)
+    origin = typing.get_origin(t)
+    if origin is tuple:
+        if not isinstance(v, (list, tuple)):
+            raise ConfigError(f"{path}: expected a list, got {type(v).__name__}")
+        args = typing.get_args(t)
+        item_t = args[0]
+        if len(args) > 1 and args[1] is not Ellipsis and len(args) != len(v):
+            raise ConfigError(f"{path}: expected {len(args)} values, got {len(v)}")
+        return tuple(_value(item_t, x, f"{path}[{i}]") for i, x in enumerate(v))
+    if t is float and isinstance(v, int) and not isinstance(v, bool):
+        return float(v)
+    if t in (int, float, str, bool) and (not isinstance(v, t) or (t is int and isinstance(v, bool))):
+        raise ConfigError(f"{path}: expected {t.__name__}, got {type(v).__name__} {v!r}")
+    return v

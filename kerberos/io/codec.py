@@ -1,0 +1,115 @@
+"""msgpack wire format of the message dataclasses, with a validating decoder.
+
+A message goes on the wire as a msgpack map of its field names to values. The decoder
+checks every declared field for presence, type, range (``rng``), allowed values
+(``choice``) and length, and ignores unknown keys, so a newer sender can add fields.
+
+Error handling: ``decode`` raises ``DecodeError`` naming the field for any payload a peer
+got wrong. Callers at the bus edge catch it, count it and drop the payload; an actor never
+sees a bad message. ``encode`` raising is our bug (a field of the wrong type).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+from functools import cache
+
+import msgpack
+
+_MAX_PAYLOAD = 64 * 1024  # no message of ours comes near; bigger is malformed
+
+
+class DecodeError(ValueError):
+    """A payload that is not a valid message of the expected type."""
+
+
+def encode(msg) -> bytes:
+    """Pack a message dataclass into msgpack bytes (numpy scalars are converted)."""
+    out = {}
+    for name, kind, _ in _schema(type(msg)):
+        value = getattr(msg, name)
+        out[name] = kind(value)
+    return msgpack.packb(out, use_bin_type=True)
+
+
+def decode(cls, payload: bytes):
+    """Unpack and validate ``payload`` as a ``cls`` message; raise DecodeError if invalid."""
+    if len(payload) > _MAX_PAYLOAD:
+        raise DecodeError(f"{cls.__name__}: payload of {len(payload)} bytes is too large")
+    try:
+        raw = msgpack.unpackb(payload, raw=False, use_list=False, strict_map_key=True,
+                              max_bin_len=_MAX_PAYLOAD, max_str_len=_MAX_PAYLOAD)
+    except Exception as exc:  # msgpack raises several unrelated types
+        raise DecodeError(f"{cls.__name__}: not msgpack ({exc.__class__.__name__})") from None
+    if not isinstance(raw, dict):
+        raise DecodeError(f"{cls.__name__}: expected a map, got {type(raw).__name__}")
+    values = {}
+    for name, kind, check in _schema(cls):
+        if name not in raw:
+            raise DecodeError(f"{cls.__name__}.{name}: missing")
+        values[name] = check(name, raw[name])
+    return cls(**values)
+
+
+def _as_int(v) -> int:
+    return int(v)
+
+
+def _as_float(v) -> float:
+    return float(v)
+
+
+def _as_bool(v) -> bool:
+    return bool(v)
+
+
+def _as_str(v) -> str:
+    return str(v)
+
+
+@cache
+def _schema(cls) -> tuple:
+    """(name, converter, checker) for every field of a message class, built once per class."""
+    hints = typing.get_type_hints(cls)
+    rows = []
+    for f in dataclasses.fields(cls):
+        t = hints[f.name]
+        conv = {int: _as_int, float: _as_float, bool: _as_bool, str: _as_str}[t]
+        rows.append((f.name, conv, _checker(cls.__name__, t, f.metadata)))
+    return tuple(rows)
+
+
+def _checker(cls_name: str, t: type, meta):
+    lo, hi = meta.get("range", (None, None))
+    choices = meta.get("choices")
+    max_len = meta.get("max_len", 256)
+
+    def check(name: str, v):
+        where = f"{cls_name}.{name}"
+        if t is bool:
+            if not isinstance(v, bool):
+                raise DecodeError(f"{where}: expected bool, got {type(v).__name__}")
+            return v
+        if t is str:
+            if not isinstance(v, str):
+                raise DecodeError(f"{where}: expected str, got {type(v).__name__}")
+            if choices is not None and v not in choices:
+                raise DecodeError(f"{where}: {v!r} is not one of {sorted(choices)}")
+            if len(v) > max_len:
+                raise DecodeError(f"{where}: longer than {max_len}")
+            return v
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise DecodeError(f"{where}: expected {t.__name__}, got {type(v).__name__}")
+        if t is int and not isinstance(v, int):
+            raise DecodeError(f"{where}: expected int, got float")
+        if t is float:
+            v = float(v)
+            if not math.isfinite(v):
+                raise DecodeError(f"{where}: not finite")
+        if lo is not None and not (lo <= v <= hi):
+            raise DecodeError(f"{where}: {v} outside [{lo}, {hi}]")
+        return v
+
+    return check

@@ -1,0 +1,64 @@
+"""The one table of key expressions: ``kerberos/<robot>/<area>/<name>``.
+
+Every topic has a message type, a kind and a priority:
+
+- ``sensor`` topics feed inboxes that keep only the newest samples (drop oldest);
+- ``command`` topics feed inboxes that keep order and count every drop;
+- priority and congestion control are zenoh's: sensors are dropped under congestion,
+  commands block briefly rather than vanish.
+
+Subscribe with wildcards (``subscription``); never publish on one.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+from kerberos.world import messages as m
+
+_NAME = re.compile(r"^[a-z0-9_]+$")
+
+
+@dataclass(frozen=True, slots=True)
+class Topic:
+    name: str
+    key: str  # template with {robot} (and {camera}/{actor} where present)
+    type: type
+    kind: str  # "sensor" | "command"
+    priority: str  # "real_time" | "interactive_high" | "data_high" | "data" | "data_low" | "background"
+    depth: int = 4  # inbox depth for subscribers
+
+
+TOPICS: dict[str, Topic] = {t.name: t for t in (
+    Topic("sim_clock", "kerberos/{robot}/sim/clock", m.SimClock, "sensor", "real_time", 1),
+    Topic("exposure", "kerberos/{robot}/sim/exposure/{camera}", m.Exposure, "sensor", "data_high", 2),
+    Topic("frame", "kerberos/{robot}/camera/{camera}/frame", m.FrameRef, "sensor", "data_high", 2),
+    Topic("ball_stereo", "kerberos/{robot}/vision/stereo/ball", m.BallObservation, "sensor", "data_high", 4),
+    Topic("ball_fisheye", "kerberos/{robot}/vision/fisheye/ball", m.BallObservation, "sensor", "data_high", 4),
+    Topic("odometry", "kerberos/{robot}/drive/odometry", m.Odometry, "sensor", "data_high", 8),
+    Topic("pan_state", "kerberos/{robot}/pan/state", m.PanState, "sensor", "data_high", 4),
+    Topic("kicker_state", "kerberos/{robot}/kicker/state", m.KickerState, "sensor", "data", 2),
+    Topic("world_state", "kerberos/{robot}/rps/state", m.WorldState, "sensor", "data_high", 4),
+    Topic("decision", "kerberos/{robot}/plan/decision", m.Decision, "sensor", "data", 8),
+    Topic("cmd_drive", "kerberos/{robot}/cmd/drive", m.DriveCommand, "command", "real_time", 8),
+    Topic("cmd_pan", "kerberos/{robot}/cmd/pan", m.PanCommand, "command", "real_time", 8),
+    Topic("cmd_kick", "kerberos/{robot}/cmd/kick", m.KickCommand, "command", "real_time", 8),
+    Topic("health", "kerberos/{robot}/health/{actor}", m.ActorHealth, "sensor", "data_low", 16),
+)}
+
+
+def key(topic: str, robot: str, **parts: str) -> str:
+    """The concrete key expression to publish on; every part must be lower_snake_case."""
+    t = TOPICS[topic]
+    for name, value in (("robot", robot), *parts.items()):
+        if not _NAME.match(value):
+            raise ValueError(f"key part {name}={value!r} must be lower_snake_case")
+    return t.key.format(robot=robot, **parts)
+
+
+def subscription(topic: str, robot: str, **parts: str) -> str:
+    """A key expression to subscribe to; missing parts become ``*`` wildcards."""
+    t = TOPICS[topic]
+    fill = {p: parts.get(p, "*") for p in ("camera", "actor") if "{" + p + "}" in t.key}
+    return t.key.format(robot=robot, **fill)

@@ -1,0 +1,148 @@
+"""What a match measured: outcomes, localisation errors, frames, latency; as table, JSON, PNG."""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from kerberos.world.field import FieldConfig
+
+
+@dataclass
+class ShotRecord:
+    index: int
+    kind: str
+    from_m: tuple[float, float, float]
+    velocity_mps: tuple[float, float, float]
+    on_target: bool
+    outcome: str = ""  # goal | saved | off_target
+    end: str = ""  # how the referee ended it (goal, cleared, stopped, wide, timeout)
+    duration_s: float = 0.0
+    ball_path: list = field(default_factory=list)  # (t_ns, x, y, z)
+    keeper_path: list = field(default_factory=list)  # (t_ns, x, y)
+
+
+@dataclass
+class MatchResult:
+    clock: str
+    processes: bool
+    seed: int
+    shots: list[ShotRecord] = field(default_factory=list)
+    exposed: Counter = field(default_factory=Counter)
+    processed: Counter = field(default_factory=Counter)
+    stereo_errors: list = field(default_factory=list)  # (distance_m, error_m)
+    fisheye_errors: list = field(default_factory=list)
+    latencies_ms: list = field(default_factory=list)
+    lockstep_timeouts: int = 0
+    situations: dict = field(default_factory=dict)
+    health: dict = field(default_factory=dict)
+    board_errors: dict = field(default_factory=dict)
+    wall_s: float = 0.0
+
+    def summary(self) -> dict:
+        n = Counter(s.outcome for s in self.shots)
+        faced = n["saved"] + n["goal"]
+        return {
+            "shots": len(self.shots), "saves": n["saved"], "goals": n["goal"], "off_target": n["off_target"],
+            "save_rate": round(n["saved"] / faced, 4) if faced else None,
+            "stereo": _error_stats(self.stereo_errors), "fisheye": _error_stats(self.fisheye_errors),
+            "frames": {cam: {"exposed": self.exposed[cam], "processed": self.processed[cam],
+                             "dropped": max(0, self.exposed[cam] - self.processed[cam])}
+                       for cam in ("left", "right", "fisheye")},
+            "latency_ms": _percentiles(self.latencies_ms, (50, 99)),
+            "clock": self.clock, "processes": self.processes, "seed": self.seed,
+            "lockstep_timeouts": self.lockstep_timeouts, "situations": self.situations,
+            "wall_s": round(self.wall_s, 2),
+            "per_shot": [{"index": s.index, "kind": s.kind, "from_m": list(s.from_m),
+                          "velocity_mps": list(s.velocity_mps), "outcome": s.outcome, "end": s.end,
+                          "on_target": s.on_target, "duration_s": round(s.duration_s, 3)} for s in self.shots],
+            "health": self.health, "board_crc_errors": self.board_errors,
+        }
+
+    def write_json(self, path: Path) -> None:
+        Path(path).write_text(json.dumps(self.summary(), indent=2))
+
+
+def _percentiles(values, ps) -> dict:
+    if not values:
+        return {f"p{p}": None for p in ps}
+    a = np.asarray(values, dtype=float)
+    return {f"p{p}": round(float(np.percentile(a, p)), 3) for p in ps}
+
+
+def _error_stats(pairs) -> dict:
+    if not pairs:
+        return {"n": 0, "error_m": _percentiles([], (50, 95)), "relative": _percentiles([], (50, 95))}
+    d = np.array([p[0] for p in pairs])
+    e = np.array([p[1] for p in pairs])
+    return {"n": len(pairs), "error_m": _percentiles(e, (50, 95)),
+            "relative": _percentiles(e / np.maximum(d, 0.1), (50, 95)),
+            "distance_m": _percentiles(d, (50, 95))}
+
+
+def format_table(s: dict) -> str:
+    """The summary as the table ``kerberos sim`` prints."""
+    def pct(x):
+        return "-" if x is None else f"{100 * x:.1f}%"
+
+    def m(x):
+        return "-" if x is None else f"{x:.3f}"
+
+    rows = [("shots", s["shots"]), ("saves", s["saves"]), ("goals", s["goals"]),
+            ("off target", s["off_target"]), ("save rate", "-" if s["save_rate"] is None else f"{s['save_rate']:.2f}")]
+    for cam in ("stereo", "fisheye"):
+        st = s[cam]
+        rows.append((f"{cam} error m p50/p95 (n={st['n']})", f"{m(st['error_m']['p50'])} / {m(st['error_m']['p95'])}"))
+        rows.append((f"{cam} error / distance p50/p95", f"{pct(st['relative']['p50'])} / {pct(st['relative']['p95'])}"))
+    for cam, f in s["frames"].items():
+        rows.append((f"frames {cam} processed/dropped", f"{f['processed']} / {f['dropped']}"))
+    lat = s["latency_ms"]
+    rows.append(("frame-to-command latency ms p50/p99 (wall)", f"{m(lat['p50'])} / {m(lat['p99'])}"))
+    rows.append(("clock / processes", f"{s['clock']} / {'one per actor' if s['processes'] else 'one'}"))
+    if s["lockstep_timeouts"]:
+        rows.append(("lockstep timeouts", s["lockstep_timeouts"]))
+    rows.append(("wall time s", s["wall_s"]))
+    width = max(len(r[0]) for r in rows)
+    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+
+
+_OUTCOME_BGR = {"goal": (40, 40, 230), "saved": (60, 200, 60), "off_target": (160, 160, 160)}
+
+
+def draw_report(result: MatchResult, field: FieldConfig, path: Path, px_per_m: int = 80) -> None:
+    """Top view of the field: shot paths coloured by outcome, the keeper's path in blue."""
+    margin = 0.8
+    w = int((field.length_m + 2 * margin) * px_per_m)
+    h = int((field.width_m + 2 * margin) * px_per_m) + 40
+    img = np.full((h, w, 3), (60, 120, 50), np.uint8)
+
+    def px(x, y):
+        return (int((x + field.half_length_m + margin) * px_per_m), int((field.half_width_m + margin - y) * px_per_m))
+
+    white = (240, 240, 240)
+    cv2.rectangle(img, px(-field.half_length_m, field.half_width_m), px(field.half_length_m, -field.half_width_m), white, 2)
+    cv2.line(img, px(0, field.half_width_m), px(0, -field.half_width_m), white, 2)
+    cv2.circle(img, px(0, 0), int(field.centre_circle_radius_m * px_per_m), white, 2)
+    gw, gd = field.half_goal_width_m, field.goal_depth_m
+    for sx, col in ((-1, (200, 90, 30)), (1, (30, 200, 220))):
+        x0 = sx * field.half_length_m
+        cv2.rectangle(img, px(x0, gw), px(x0 + sx * gd, -gw), col, -1)
+    for s in result.shots:
+        col = _OUTCOME_BGR.get(s.outcome, white)
+        pts = np.array([px(p[1], p[2]) for p in s.ball_path], np.int32)
+        if len(pts) > 1:
+            cv2.polylines(img, [pts], False, col, 2, cv2.LINE_AA)
+        cv2.circle(img, px(s.from_m[0], s.from_m[1]), 5, col, -1)
+        kp = np.array([px(p[1], p[2]) for p in s.keeper_path], np.int32)
+        if len(kp) > 1:
+            cv2.polylines(img, [kp], False, (255, 120, 0), 2, cv2.LINE_AA)
+    summ = result.summary()
+    text = (f"shots {summ['shots']}  saves {summ['saves']}  goals {summ['goals']}  off target {summ['off_target']}"
+            f"  |  green saved, red goal, grey off target, blue keeper")
+    cv2.putText(img, text, (10, h - 14), cv2.FONT_HERSHEY_SIMPLEX, 0.5, white, 1, cv2.LINE_AA)
+    cv2.imwrite(str(path), img)

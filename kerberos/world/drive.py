@@ -1,0 +1,113 @@
+"""Drive control along the base line and wheel odometry (seed 2.3.5, 6.1).
+
+The keeper is a differential drive: two powered wheels on its middle axis. It drives
+forward and backward along the goal line, its fastest way to move. ``BaseLineDrive``
+turns a target point into wheel speeds with a time-optimal braking profile and an
+acceleration ramp kept under the wheels' grip (the seed's wheels slipped, 7.1);
+``Odometer`` integrates encoder ticks into a pose.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from kerberos.world.geometry import wrap_angle
+from kerberos.world.robot import RobotConfig
+
+
+@dataclass(frozen=True, slots=True)
+class DriveConfig:
+    start_x_m: float = -4.15  # where the keeper is put down: on the base line, goal centre
+    start_y_m: float = 0.0
+    start_theta_rad: float = math.pi / 2.0
+    accel_mps2: float = 2.8  # ramp below the grip limit so the wheels do not slip
+    brake_mps2: float = 2.8
+    position_speed_mps: float = 1.0  # 'position' mode (seed: the planning algorithm's pace)
+    fast_speed_mps: float = 1.8  # 'fast' mode (seed: "as fast as possible")
+    tolerance_m: float = 0.01
+    heading_gain: float = 3.0
+    lateral_gain: float = 3.0
+    max_dt_s: float = 0.1  # a longer gap between commands does not mean a bigger speed step
+
+
+@dataclass(frozen=True, slots=True)
+class Pose:
+    x_m: float
+    y_m: float
+    theta_rad: float
+
+
+class Odometer:
+    """Integrates cumulative encoder ticks into a pose (midpoint rule)."""
+
+    def __init__(self, robot: RobotConfig, start: Pose) -> None:
+        self._m_per_tick = robot.metres_per_tick()
+        self._base = robot.wheel_base_m
+        self.pose = start
+        self._last: tuple[int, int] | None = None
+        self.v_mps = 0.0
+        self.omega_radps = 0.0
+        self._t_ns: int | None = None
+
+    def update(self, ticks_left: int, ticks_right: int, t_ns: int) -> Pose:
+        if self._last is None:
+            self._last, self._t_ns = (ticks_left, ticks_right), t_ns
+            return self.pose
+        dl = (ticks_left - self._last[0]) * self._m_per_tick
+        dr = (ticks_right - self._last[1]) * self._m_per_tick
+        ds, dth = (dl + dr) / 2.0, (dr - dl) / self._base
+        p = self.pose
+        mid = p.theta_rad + dth / 2.0
+        self.pose = Pose(p.x_m + ds * math.cos(mid), p.y_m + ds * math.sin(mid), wrap_angle(p.theta_rad + dth))
+        dt = (t_ns - self._t_ns) / 1e9
+        if dt > 0:
+            self.v_mps, self.omega_radps = ds / dt, dth / dt
+        self._last, self._t_ns = (ticks_left, ticks_right), t_ns
+        return self.pose
+
+
+class BaseLineDrive:
+    """Wheel speeds that bring the keeper to a target point, driving along its heading."""
+
+    def __init__(self, robot: RobotConfig, cfg: DriveConfig) -> None:
+        self.robot, self.cfg = robot, cfg
+        self._v_cmd = 0.0
+        self._t_ns: int | None = None
+
+    def wheel_speeds(self, pose: Pose, target_x_m: float, target_y_m: float, target_theta_rad: float,
+                     mode: str, now_ns: int) -> tuple[float, float]:
+        """(left, right) wheel speeds in m/s for this control step."""
+        dt = self._dt(now_ns)
+        if mode == "stop":
+            self._v_cmd = _approach(self._v_cmd, 0.0, self.cfg.brake_mps2 * dt)
+            return self._v_cmd, self._v_cmd
+        c, s = math.cos(pose.theta_rad), math.sin(pose.theta_rad)
+        ex, ey = target_x_m - pose.x_m, target_y_m - pose.y_m
+        along = ex * c + ey * s  # error along the drive direction
+        lateral = -ex * s + ey * c  # error to the left of the drive direction
+        vmax = self.cfg.fast_speed_mps if mode == "fast" else self.cfg.position_speed_mps
+        vmax = min(vmax, self.robot.max_wheel_speed_mps)
+        v_goal = 0.0 if abs(along) < self.cfg.tolerance_m else math.copysign(
+            min(vmax, math.sqrt(2.0 * self.cfg.brake_mps2 * abs(along))), along)
+        self._v_cmd = _approach(self._v_cmd, v_goal, self.cfg.accel_mps2 * dt)
+        # steer back onto the base line while moving; hold the heading when standing
+        steer = math.atan(self.cfg.lateral_gain * lateral) * (1.0 if self._v_cmd >= 0 else -1.0)
+        steer *= min(1.0, abs(self._v_cmd) / 0.3)
+        omega = self.cfg.heading_gain * wrap_angle(target_theta_rad + steer - pose.theta_rad)
+        half = omega * self.robot.wheel_base_m / 2.0
+        limit = self.robot.max_wheel_speed_mps
+        return _clamp(self._v_cmd - half, limit), _clamp(self._v_cmd + half, limit)
+
+    def _dt(self, now_ns: int) -> float:
+        dt = 0.0 if self._t_ns is None else (now_ns - self._t_ns) / 1e9
+        self._t_ns = now_ns
+        return min(max(dt, 0.0), self.cfg.max_dt_s)
+
+
+def _approach(value: float, goal: float, step: float) -> float:
+    return min(goal, value + step) if goal > value else max(goal, value - step)
+
+
+def _clamp(v: float, limit: float) -> float:
+    return max(-limit, min(limit, v))

@@ -1,0 +1,74 @@
+"""Real zenoh sessions on loopback, scouting off: typed messages, bad payloads, inbox policies."""
+
+import asyncio
+
+import msgpack
+import pytest
+
+from kerberos.io import keys
+from kerberos.io.bus import Bus, BusConfig, Inbox
+from kerberos.io.launch import free_tcp_endpoint
+from kerberos.world.messages import DriveCommand, PanCommand, PanState
+
+
+def test_keys_come_from_one_table():
+    assert keys.key("frame", "k1", camera="left") == "kerberos/k1/camera/left/frame"
+    assert keys.subscription("frame", "k1") == "kerberos/k1/camera/*/frame"
+    with pytest.raises(ValueError):
+        keys.key("frame", "k1", camera="Left/x")
+
+
+def test_sensor_inbox_keeps_newest_command_inbox_keeps_order():
+    async def go():
+        inbox = Inbox()
+        sensor, cmd = keys.TOPICS["pan_state"], keys.TOPICS["cmd_drive"]
+        for i in range(sensor.depth + 3):
+            inbox.push(sensor, "k", PanState(t_ns=i, angle_rad=0.0, target_rad=0.0, moving=False))
+        for i in range(cmd.depth + 2):
+            inbox.push(cmd, "c", DriveCommand(t_ns=i, target_x_m=0, target_y_m=0, target_theta_rad=0,
+                                              mode="stop", max_speed_mps=0))
+        got = [await inbox.get() for _ in range(len(inbox))]
+        pans = [m.t_ns for t, _, m in got if t == "pan_state"]
+        cmds = [m.t_ns for t, _, m in got if t == "cmd_drive"]
+        assert pans == list(range(3, sensor.depth + 3))  # oldest dropped
+        assert cmds == list(range(cmd.depth))  # newest refused, order kept
+        assert inbox.counters.dropped_overflow == 3 + 2
+    asyncio.run(go())
+
+
+def _pair():
+    ep = free_tcp_endpoint()
+    return BusConfig(robot="t1", listen=(ep,)), BusConfig(robot="t1", connect=(ep,))
+
+
+@pytest.mark.asyncio
+async def test_two_sessions_exchange_typed_messages_and_drop_bad_payloads():
+    a_cfg, b_cfg = _pair()
+    async with Bus(a_cfg) as a, Bus(b_cfg) as b:
+        inbox = Inbox()
+        b.subscribe("cmd_pan", inbox)
+        await asyncio.sleep(0.5)  # let the peers connect and the subscription propagate
+        a.put_raw(keys.key("cmd_pan", "t1"), b"\xc1 not msgpack")
+        a.put_raw(keys.key("cmd_pan", "t1"), msgpack.packb({"t_ns": 1, "target_rad": "left"}))
+        a.publish("cmd_pan", PanCommand(t_ns=7, target_rad=-1.2))
+        topic, key, msg = await asyncio.wait_for(inbox.get(), 5)
+        assert (topic, key, msg) == ("cmd_pan", "kerberos/t1/cmd/pan", PanCommand(t_ns=7, target_rad=-1.2))
+        for _ in range(50):  # raw puts travel at a lower priority than the publisher's
+            if inbox.counters.dropped_bad == 2:
+                break
+            await asyncio.sleep(0.05)
+        assert inbox.counters.dropped_bad == 2 and b.counters.dropped_bad == 2
+        assert len(inbox) == 0  # nothing bad reached the inbox
+
+
+@pytest.mark.asyncio
+async def test_publishing_the_wrong_type_is_our_bug():
+    a_cfg, _ = _pair()
+    async with Bus(a_cfg) as a:
+        with pytest.raises(TypeError):
+            a.publish("cmd_pan", PanState(t_ns=1, angle_rad=0, target_rad=0, moving=True))
+
+
+def test_endpoint_syntax_is_checked():
+    with pytest.raises(ValueError, match="endpoint"):
+        BusConfig(listen=("127.0.0.1:7447",))

@@ -1,0 +1,67 @@
+"""Every message type round-trips; bad payloads are refused with the field named."""
+
+import dataclasses
+import typing
+
+import msgpack
+import numpy as np
+import pytest
+
+from kerberos.io import codec
+from kerberos.world import messages as m
+
+
+def sample(cls):
+    """A valid instance of ``cls`` with in-range values for every field."""
+    hints = typing.get_type_hints(cls)
+    values = {}
+    for f in dataclasses.fields(cls):
+        t = hints[f.name]
+        if t is bool:
+            values[f.name] = True
+        elif t is str:
+            choices = f.metadata.get("choices")
+            values[f.name] = sorted(choices)[0] if choices else "grabber_left"
+        else:
+            lo, hi = f.metadata["range"]
+            v = lo + (min(hi, lo + 10) - lo) * 0.5
+            values[f.name] = int(v) if t is int else float(v)
+    return cls(**values)
+
+
+@pytest.mark.parametrize("cls", m.ALL_MESSAGES, ids=lambda c: c.__name__)
+def test_round_trip(cls):
+    msg = sample(cls)
+    assert codec.decode(cls, codec.encode(msg)) == msg
+
+
+def test_numpy_scalars_are_packed_as_python_numbers():
+    msg = m.PanCommand(t_ns=np.int64(5), target_rad=np.float32(0.25))
+    assert codec.decode(m.PanCommand, codec.encode(msg)) == m.PanCommand(t_ns=5, target_rad=0.25)
+
+
+def test_unknown_keys_are_ignored():
+    raw = msgpack.packb({"t_ns": 3, "target_rad": 0.1, "future_field": [1, 2]})
+    assert codec.decode(m.PanCommand, raw) == m.PanCommand(t_ns=3, target_rad=0.1)
+
+
+@pytest.mark.parametrize("payload, words", [
+    (b"\xc1garbage", "not msgpack"),
+    (msgpack.packb([1, 2]), "expected a map"),
+    (msgpack.packb({"t_ns": 3}), "target_rad: missing"),
+    (msgpack.packb({"t_ns": "3", "target_rad": 0.1}), "t_ns: expected int"),
+    (msgpack.packb({"t_ns": 3, "target_rad": float("nan")}), "not finite"),
+    (msgpack.packb({"t_ns": 3, "target_rad": 99.0}), "outside"),
+    (msgpack.packb({"t_ns": -1, "target_rad": 0.0}), "outside"),
+    (msgpack.packb({"t_ns": True, "target_rad": 0.0}), "expected int"),
+    (b"\x00" * 70000, "too large"),
+])
+def test_bad_payloads_name_the_problem(payload, words):
+    with pytest.raises(codec.DecodeError, match=words):
+        codec.decode(m.PanCommand, payload)
+
+
+def test_choice_fields_are_checked():
+    raw = msgpack.packb({"t_ns": 1, "kicker": "middle", "duration_ms": 50})
+    with pytest.raises(codec.DecodeError, match="kicker"):
+        codec.decode(m.KickCommand, raw)

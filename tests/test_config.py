@@ -1,0 +1,35 @@
+"""Config: embedded defaults, TOML overrides, unknown keys are errors that name the key."""
+
+import pytest
+
+from kerberos import config
+
+
+def test_defaults_need_no_file():
+    c = config.load()
+    assert c.field.length_m == 9.0 and c.field.goal_width_m == 2.0 and c.launch.clock == "lockstep"
+
+
+def test_toml_overrides_and_types():
+    c = config.load('[field]\nlength_m = 12\n[bus]\nlisten = ["tcp/127.0.0.1:7447"]\n')
+    assert c.field.length_m == 12.0 and c.bus.listen == ("tcp/127.0.0.1:7447",)
+
+
+@pytest.mark.parametrize("text, words", [
+    ("[field]\nlenght_m = 9\n", "unknown config key 'field.lenght_m' (did you mean 'length_m'?)"),
+    ("[feild]\nlength_m = 9\n", "unknown config key 'feild'"),
+    ("[field]\nlength_m = 'long'\n", "field.length_m: expected float"),
+    ("[launch]\nclock = 'fast'\n", "launch.clock"),
+    ("[launch]\nactors = ['rps', 'goalie']\n", "unknown actor 'goalie'"),
+    ("[field]\ngoal_width_m = 6\n", "goal_width_m"),
+    ("[field\n", "not valid TOML"),
+])
+def test_bad_config_names_the_key(text, words):
+    with pytest.raises(config.ConfigError) as e:
+        config.load(text)
+    assert words in str(e.value)
+
+
+def test_round_trip_through_plain_data():
+    c = config.load("[sim]\nshots = 3\n")
+    assert config.build(config.KerberosConfig, config.to_dict(c), "") == c

@@ -1,0 +1,53 @@
+import math
+
+from kerberos.world.geometry import wrap_angle
+
+from kerberos.world.drive import BaseLineDrive, DriveConfig, Odometer, Pose
+from kerberos.world.robot import RobotConfig
+
+R = RobotConfig()
+
+
+def test_odometer_straight_and_turn():
+    odo = Odometer(R, Pose(0.0, 0.0, math.pi / 2))
+    odo.update(0, 0, 0)
+    ticks = round(1.0 / R.metres_per_tick())
+    p = odo.update(ticks, ticks, 1_000_000_000)
+    assert abs(p.x_m) < 1e-9 and abs(p.y_m - 1.0) < 1e-3 and abs(odo.v_mps - 1.0) < 1e-3
+    quarter = round((math.pi / 2) * R.wheel_base_m / 2 / R.metres_per_tick())
+    p = odo.update(ticks - quarter, ticks + quarter, 2_000_000_000)
+    assert abs(wrap_angle(p.theta_rad - math.pi)) < 1e-2
+
+
+def _simulate(drive, pose, target_y, mode, steps=200, dt_ns=20_000_000):
+    t = 0
+    v = 0.0
+    for _ in range(steps):
+        left, right = drive.wheel_speeds(pose, -4.15, target_y, math.pi / 2, mode, t)
+        v_new = (left + right) / 2
+        assert abs(v_new - v) <= DriveConfig().accel_mps2 * dt_ns / 1e9 + 1e-9  # ramp held
+        v = v_new
+        omega = (right - left) / R.wheel_base_m
+        th = pose.theta_rad + omega * dt_ns / 1e9
+        pose = Pose(pose.x_m + v * math.cos(th) * dt_ns / 1e9, pose.y_m + v * math.sin(th) * dt_ns / 1e9, th)
+        t += dt_ns
+    return pose, v
+
+
+def test_drive_reaches_target_on_base_line_and_stops():
+    drive = BaseLineDrive(R, DriveConfig())
+    pose, v = _simulate(drive, Pose(-4.15, 0.0, math.pi / 2), 0.7, "fast")
+    assert abs(pose.y_m - 0.7) < 0.03 and abs(v) < 0.05 and abs(pose.x_m + 4.15) < 0.03
+
+
+def test_drive_backwards_and_back_onto_line():
+    drive = BaseLineDrive(R, DriveConfig())
+    pose, _ = _simulate(drive, Pose(-4.05, 0.2, math.pi / 2), -0.6, "position", steps=300)
+    assert abs(pose.y_m + 0.6) < 0.03 and abs(pose.x_m + 4.15) < 0.05  # started 0.10 off the line
+
+
+def test_stop_mode_brakes():
+    drive = BaseLineDrive(R, DriveConfig())
+    drive.wheel_speeds(Pose(0, 0, 0), 0, 5, 0, "fast", 0)
+    left, right = drive.wheel_speeds(Pose(0, 0, 0), 0, 5, 0, "stop", 20_000_000)
+    assert left == right == 0.0
