@@ -45,9 +45,10 @@ class DevicesConfig:
 
 @dataclass(frozen=True, slots=True)
 class VisionConfig:
-    stereo_min_area_px: int = 3
-    fisheye_min_area_px: int = 2
-    min_roundness: float = 35.0
+    stereo_min_area_px: int = 6
+    fisheye_min_area_px: int = 3
+    stereo_min_roundness: float = 45.0
+    fisheye_min_roundness: float = 40.0
     ring_slots: int = 4
 
 

@@ -47,7 +47,7 @@ class StereoLocator(Actor):
         c = self.cfg
         self.core = StereoBallLocator(c.robot, c.field, ColorTable.from_hsv(),
                                       min_area_px=c.vision.stereo_min_area_px,
-                                      min_roundness=c.vision.min_roundness)
+                                      min_roundness=c.vision.stereo_min_roundness)
         self.pairer = StereoPairer(max_dt_ns=int(1.15e9 / c.sim.camera_rate_hz))
         self.pan = PanTracker(c.robot.pan_home_rad, c.robot.pan_max_speed_radps)
         self.reader = _RingReader(ctx.bus.robot)
@@ -84,7 +84,7 @@ class FisheyeLocator(Actor):
         c = self.cfg
         self.core = FisheyeBallLocator(c.robot, c.field, ColorTable.from_hsv(),
                                        min_area_px=c.vision.fisheye_min_area_px,
-                                       min_roundness=c.vision.min_roundness)
+                                       min_roundness=c.vision.fisheye_min_roundness)
         self.reader = _RingReader(ctx.bus.robot)
 
     async def on_message(self, topic, msg, now_ns):

@@ -35,7 +35,8 @@ from kerberos.io.runtime import follow_sim_clock
 from kerberos.sim.boards import KickerBoard, PanBoard, WheelBoard, open_pty_pair
 from kerberos.sim.keeper import SimKeeper
 from kerberos.sim.referee import ShotReferee, on_target
-from kerberos.sim.render import Renderer, RobotBox
+from kerberos.sim.render import Renderer
+from kerberos.sim.scene import RobotBox
 from kerberos.sim.results import MatchResult, ShotRecord
 from kerberos.sim.world import SimWorld, Truth, ball_in_robot_frame
 from kerberos.world.field import Color
@@ -67,7 +68,7 @@ class Match:
     def _build_world(self, t0_ns: int) -> None:
         c = self.cfg
         d = c.drive
-        self.keeper = SimKeeper(c.field, c.robot, (d.start_x_m, d.start_y_m, d.start_theta_rad), t0_ns)
+        self.keeper = SimKeeper(c.robot, c.field, (d.start_x_m, d.start_y_m, d.start_theta_rad), t0_ns)
         opp = tuple(RobotBox(float(self._rng.uniform(-2.0, 1.0)), float(self._rng.uniform(-2.0, 2.0)),
                              float(self._rng.uniform(-np.pi, np.pi)), marker=Color.MAGENTA)
                     for _ in range(c.sim.opponents))
@@ -254,9 +255,10 @@ class Match:
     async def _play_shot(self, bus: Bus, index: int, shot) -> ShotRecord:
         w = self.world
         await self._run_for(bus, int(self.cfg.sim.pause_between_shots_s * 1e9))
-        on = on_target(shot, self.cfg.field, w.obstacles()[1:])
         w.place_shot(shot)
-        ref = ShotReferee(shot, self.cfg.field, w.t_ns, timeout_s=self.cfg.sim.shot_timeout_s)
+        statics = w.obstacles()[1:]  # the oracle replays the shot without the keeper
+        on = on_target(shot, self.cfg.field, statics, self.cfg.sim.shot_timeout_s)
+        ref = ShotReferee(shot, w.t_ns, self.cfg.field, statics, target=on, timeout_s=self.cfg.sim.shot_timeout_s)
         rec = ShotRecord(index=index, kind=shot.kind, from_m=tuple(shot.from_m),
                          velocity_mps=tuple(shot.velocity_mps), on_target=on)
         outcome = None
@@ -267,9 +269,7 @@ class Match:
                 kx, ky, _ = self.keeper.pose()
                 rec.keeper_path.append((w.t_ns, kx, ky))
             outcome = ref.update(w.t_ns, w.ball, events)
-        rec.end = outcome
-        rec.outcome = "goal" if outcome == "goal" else ("saved" if on else "off_target")
-        rec.duration_s = (w.t_ns - ref.t0_ns) / 1e9
+        rec.end, rec.outcome, rec.duration_s = outcome.reason, outcome.result, outcome.duration_s
         w.park_ball()
         return rec
 

@@ -69,7 +69,7 @@ class MatchResult:
 
 
 def _percentiles(values, ps) -> dict:
-    if not values:
+    if len(values) == 0:
         return {f"p{p}": None for p in ps}
     a = np.asarray(values, dtype=float)
     return {f"p{p}": round(float(np.percentile(a, p)), 3) for p in ps}

@@ -15,7 +15,7 @@ import numpy as np
 
 from kerberos.sim.keeper import SimKeeper
 from kerberos.sim.physics import BallEvent, BallState, BoxObstacle, apply_kick, kick_power_from_pressure, step_ball
-from kerberos.sim.render import RobotBox, Scene
+from kerberos.sim.scene import RobotBox, Scene
 from kerberos.sim.shots import Shot
 from kerberos.world.field import Color, FieldConfig
 from kerberos.world.robot import RobotConfig

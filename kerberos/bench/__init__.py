@@ -1,0 +1,1 @@
+"""Benchmarks: measured on this machine, reported with the floor they are compared to."""

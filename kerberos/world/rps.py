@@ -1,0 +1,244 @@
+"""The Robot Perceptual Space (seed 5.1): everything the keeper knows about its world.
+
+Only the parts the seed's keeper used (5.1.8) are here: the ball (``RPSBall``), the keeper
+itself (``RPSSelf``), the field and the pan angle. Each data member has a TimeToLive
+(5.1.7); instead of counting it down every cycle it is computed from capture times, which
+is the same thing without a clock. The ball is merged with the seed's priority order:
+stereo > fisheye > (network, reserved) > prediction.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass, field
+
+from kerberos.world.field import FieldConfig
+from kerberos.world.geometry import wrap_angle
+from kerberos.world.messages import BallObservation, Odometry, PanState, WorldState
+from kerberos.world.robot import RobotConfig
+from kerberos.world.track import BallTrack, TrackConfig
+
+_NS = 1_000_000_000
+_POS_LIMIT = 100.0  # WorldState position range
+_VEL_LIMIT = 50.0  # WorldState velocity range
+
+
+@dataclass(frozen=True, slots=True)
+class RPSConfig:
+    """TimeToLives, merge rule and odometry history of the keeper's RPS."""
+
+    ball_ttl_s: float = 0.5  # an observation is valid this long after its capture
+    stereo_hold_s: float = 0.08  # a fisheye ball does not override a stereo one this young
+    merge: str = "priority"  # "priority" (seed 5.1.7) or "weighted" (fuse fisheye into stereo)
+    stereo_rel_sigma: float = 0.10  # stereo error ~10% of the distance (seed 4.3.6)
+    fisheye_rel_sigma: float = 0.10  # fisheye radius error ~10% on the ground (seed 4.4.3)
+    min_sigma_m: float = 0.02
+    odom_history_s: float = 1.0  # how far back observations can be placed on the keeper's path
+    odom_max_extrapolation_s: float = 0.2  # past the newest odometry, dead-reckon this long at most
+    self_ttl_s: float = 0.5  # odometry older than this: the keeper is lost
+    start_dist_m: float = 0.35  # pose before any odometry: this far in front of our goal centre
+    track: TrackConfig = field(default_factory=TrackConfig)
+
+    def __post_init__(self) -> None:
+        if self.merge not in ("priority", "weighted"):
+            raise ValueError(f"rps.merge must be 'priority' or 'weighted', got {self.merge!r}")
+        for name in ("ball_ttl_s", "odom_history_s", "self_ttl_s"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"rps.{name} must be positive, got {getattr(self, name)}")
+
+
+class RPSObject:
+    """Base of the moving-object data members (5.1.5): position, source and TimeToLive."""
+
+    def __init__(self, ttl_max_s: float) -> None:
+        self.ttl_max_s = ttl_max_s
+        self.t_ns: int | None = None  # capture time of the last observation
+        self.source = "none"
+        self.xyz_m = (0.0, 0.0, 0.0)  # global (field) position
+        self.local_xyz_m = (0.0, 0.0, 0.0)  # robot-local position as observed
+
+    def update(self, t_ns: int, source: str, xyz_m: tuple, local_xyz_m: tuple) -> None:
+        self.t_ns, self.source = t_ns, source
+        self.xyz_m, self.local_xyz_m = tuple(xyz_m), tuple(local_xyz_m)
+
+    def age_s(self, now_ns: int) -> float:
+        return math.inf if self.t_ns is None else max(0.0, (now_ns - self.t_ns) / _NS)
+
+    def ttl_s(self, now_ns: int) -> float:
+        """TimeToLive left at ``now_ns``; not valid once it drops to zero (5.1.7)."""
+        return self.ttl_max_s - self.age_s(now_ns)
+
+    def valid(self, now_ns: int) -> bool:
+        return self.ttl_s(now_ns) > 0.0
+
+
+class RPSBall(RPSObject):
+    """The ball: an RPSObject with its track model and the last stereo sighting."""
+
+    def __init__(self, ttl_max_s: float, track: BallTrack) -> None:
+        super().__init__(ttl_max_s)
+        self.track = track
+        self.stereo_t_ns: int | None = None
+        self.stereo_sigma_m = 0.0
+
+
+class RPSSelf:
+    """The keeper itself (5.1.5) from odometry, with a short pose history.
+
+    The locators report robot-local positions measured at a frame's capture time, so the
+    pose used to make them global must be the pose at that time, not the newest one.
+    """
+
+    def __init__(self, start_pose: tuple[float, float, float], cfg: RPSConfig) -> None:
+        self._start, self._cfg = start_pose, cfg
+        self._t: list[int] = []
+        self._pose: list[tuple[float, float, float]] = []  # theta unwrapped for interpolation
+        self.v_mps = self.omega_radps = 0.0
+
+    def update(self, msg: Odometry) -> bool:
+        """Append one odometry sample; older than the newest ones are dropped (False)."""
+        if self._t and msg.t_ns < self._t[-1]:
+            return False
+        theta = msg.theta_rad
+        if self._pose:
+            theta = self._pose[-1][2] + wrap_angle(msg.theta_rad - self._pose[-1][2])
+        self._t.append(msg.t_ns)
+        self._pose.append((msg.x_m, msg.y_m, theta))
+        self.v_mps, self.omega_radps = msg.v_mps, msg.omega_radps
+        keep_from = bisect.bisect_left(self._t, msg.t_ns - int(self._cfg.odom_history_s * _NS))
+        del self._t[:keep_from], self._pose[:keep_from]
+        return True
+
+    def lost(self, now_ns: int) -> bool:
+        return not self._t or (now_ns - self._t[-1]) / _NS > self._cfg.self_ttl_s
+
+    def pose_at(self, t_ns: int) -> tuple[float, float, float]:
+        """(x_m, y_m, theta_rad) at ``t_ns``: interpolated, or dead-reckoned a short while."""
+        if not self._t:
+            return self._start
+        i = bisect.bisect_right(self._t, t_ns)
+        if i == 0:
+            x, y, th = self._pose[0]
+        elif i == len(self._t):
+            dt = min((t_ns - self._t[-1]) / _NS, self._cfg.odom_max_extrapolation_s)
+            x, y, th = self._pose[-1]
+            mid = th + 0.5 * self.omega_radps * dt  # midpoint heading of the arc
+            x, y = x + self.v_mps * dt * math.cos(mid), y + self.v_mps * dt * math.sin(mid)
+            th += self.omega_radps * dt
+        else:
+            w = (t_ns - self._t[i - 1]) / (self._t[i] - self._t[i - 1])
+            a, b = self._pose[i - 1], self._pose[i]
+            x, y, th = (a[k] + w * (b[k] - a[k]) for k in range(3))
+        return x, y, wrap_angle(th)
+
+
+def _clamp(v: float, limit: float) -> float:
+    return max(-limit, min(limit, float(v)))
+
+
+class RPS:
+    """The keeper's RPS (RGoalPS): feed it messages, read back ``WorldState``."""
+
+    def __init__(self, field: FieldConfig, robot: RobotConfig,
+                 cfg: RPSConfig = RPSConfig()) -> None:
+        self.field, self.robot, self.cfg = field, robot, cfg
+        self.ball = RPSBall(cfg.ball_ttl_s, BallTrack(cfg.track, field.ball_radius_m))
+        start = (field.our_goal_line_x_m + cfg.start_dist_m, 0.0, math.pi / 2.0)
+        self.me = RPSSelf(start, cfg)
+        self.pan_rad = robot.pan_home_rad
+        self.counts = {"used": 0, "unseen": 0, "overridden": 0, "untrusted": 0, "stale": 0}
+
+    def on_odometry(self, msg: Odometry) -> None:
+        self.me.update(msg)
+
+    def on_pan(self, msg: PanState) -> None:
+        self.pan_rad = msg.angle_rad
+
+    def on_ball(self, msg: BallObservation, now_ns: int) -> WorldState:
+        """Merge one locator's observation and return the state published for it."""
+        self._self_update(now_ns)
+        used = msg.seen and self._merge(msg)
+        if not msg.seen:
+            self.counts["unseen"] += 1
+        return self._publish(msg.t_ns, now_ns, msg.source, msg.frame_seq, observed=used)
+
+    def state(self, now_ns: int, obs_source: str = "none", obs_seq: int = 0) -> WorldState:
+        """The state at ``now_ns`` with the ball predicted (e.g. on a timer)."""
+        self._self_update(now_ns)
+        return self._publish(now_ns, now_ns, obs_source, obs_seq, observed=False)
+
+    def _self_update(self, now_ns: int) -> None:
+        """Throw away the ball once its TimeToLive is over (5.1.7); its track goes with it."""
+        if self.ball.t_ns is not None and not self.ball.valid(now_ns) and len(self.ball.track):
+            self.ball.track.clear()
+
+    def _sigma(self, msg: BallObservation) -> float:
+        if msg.sigma_m > 0.0:
+            return msg.sigma_m
+        rel = self.cfg.stereo_rel_sigma if msg.source == "stereo" else self.cfg.fisheye_rel_sigma
+        return max(rel * math.hypot(msg.x_m, msg.y_m), self.cfg.min_sigma_m)
+
+    def _to_global(self, msg: BallObservation) -> tuple[float, float, float]:
+        """Robot-local to field coordinates with the keeper's pose at capture time."""
+        x0, y0, th = self.me.pose_at(msg.t_ns)
+        c, s = math.cos(th), math.sin(th)
+        # the fisheye only knows the ground position (seed 4.4.2): the ball rolls
+        z = msg.z_m if msg.source == "stereo" else self.field.ball_radius_m
+        return x0 + c * msg.x_m - s * msg.y_m, y0 + s * msg.x_m + c * msg.y_m, z
+
+    def _merge(self, msg: BallObservation) -> bool:
+        """Apply the priority rules; True when the observation became the ball."""
+        xyz, sigma, ball = self._to_global(msg), self._sigma(msg), self.ball
+        if msg.source == "stereo":
+            if ball.stereo_t_ns is None or msg.t_ns > ball.stereo_t_ns:
+                ball.stereo_t_ns, ball.stereo_sigma_m = msg.t_ns, sigma
+            return self._use(msg, xyz, sigma)
+        predicted = ball.track.predict(msg.t_ns) if ball.track.ready else None
+        r = self.field.ball_radius_m
+        if predicted is not None and predicted[2] > r + self.cfg.track.airborne_margin_m:
+            self.counts["untrusted"] += 1  # a ball in the air projects wrongly on the floor
+            return False
+        hold_ns = int(self.cfg.stereo_hold_s * _NS)
+        if ball.stereo_t_ns is not None and msg.t_ns - ball.stereo_t_ns < hold_ns:
+            if self.cfg.merge != "weighted" or predicted is None:
+                self.counts["overridden"] += 1
+                return False
+            # inverse-variance fusion with the stereo track at the fisheye's capture time
+            ws, wf = 1.0 / ball.stereo_sigma_m ** 2, 1.0 / sigma ** 2
+            fused = ((ws * p + wf * q) / (ws + wf) for p, q in zip(predicted[:2], xyz[:2]))
+            xyz = (*fused, r)
+            sigma = 1.0 / math.sqrt(ws + wf)
+        return self._use(msg, xyz, sigma)
+
+    def _use(self, msg: BallObservation, xyz: tuple, sigma: float) -> bool:
+        if self.ball.t_ns is not None and msg.t_ns < self.ball.t_ns:
+            self.counts["stale"] += 1  # a slower pipeline's frame older than the ball we have
+            return False
+        self.ball.track.add(msg.t_ns, *xyz, sigma_m=sigma)
+        self.ball.update(msg.t_ns, msg.source, xyz, (msg.x_m, msg.y_m, msg.z_m))
+        self.counts["used"] += 1
+        return True
+
+    def _publish(self, t_ns: int, now_ns: int, obs_source: str, obs_seq: int,
+                 observed: bool) -> WorldState:
+        ball, valid = self.ball, self.ball.valid(now_ns)
+        if valid and observed:
+            source, xyz = ball.source, ball.xyz_m
+        elif valid:
+            source, xyz = "prediction", ball.track.predict(t_ns) or ball.xyz_m
+        else:
+            source, xyz = "none", ball.xyz_m  # the last known position, for the logs
+        vel = ball.track.velocity() if valid else (0.0, 0.0, 0.0)
+        x, y, th = self.me.pose_at(t_ns)
+        return WorldState(
+            t_ns=t_ns, obs_source=obs_source, obs_frame_seq=obs_seq,
+            ball_valid=valid, ball_source=source,
+            ball_x_m=_clamp(xyz[0], _POS_LIMIT), ball_y_m=_clamp(xyz[1], _POS_LIMIT),
+            ball_z_m=_clamp(xyz[2], _POS_LIMIT),
+            ball_vx_mps=_clamp(vel[0], _VEL_LIMIT), ball_vy_mps=_clamp(vel[1], _VEL_LIMIT),
+            ball_vz_mps=_clamp(vel[2], _VEL_LIMIT),
+            ball_moving=valid and ball.track.is_moving(),
+            ball_ttl_s=_clamp(ball.ttl_s(now_ns), 100.0), ball_age_s=min(ball.age_s(now_ns), 1e6),
+            self_x_m=_clamp(x, _POS_LIMIT), self_y_m=_clamp(y, _POS_LIMIT), self_theta_rad=th,
+            self_v_mps=_clamp(self.me.v_mps, _VEL_LIMIT), pan_rad=float(self.pan_rad))

@@ -1,0 +1,104 @@
+"""Ball localisation with the fisheye camera (seed 4.4.2), by ray casting.
+
+The seed assumed a perfectly level camera and turned the image radius into a ground
+distance with a measured polar calibration function; its error was ~5 degrees in angle
+and ~10 % in distance (4.4.3). Here the calibrated ``FisheyeModel`` gives the ray of the
+blob's centre of mass, ``RobotConfig.T_robot_fisheye()`` turns it into the robot frame
+(any tilt of the mount included) and the ray is cut with the plane z = ball radius, where
+the centre of a ball on the ground is. The bearing of the ray is right even for a ball in
+the air (the seed used it to point the stereo head); the ground point then is not.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from kerberos.world.cameras import FisheyeModel
+
+_MIN_DOWN = 1e-6  # a ray must point at least this much down (unit z) to reach the floor
+
+
+@dataclass(frozen=True, slots=True)
+class FisheyeFix:
+    """Where a fisheye pixel's ray meets the ball plane, robot frame (metres, radians)."""
+
+    on_ground: bool  # False: the ray passes the horizon or meets the plane beyond max range
+    x_m: float
+    y_m: float
+    range_m: float  # ground distance from the robot centre
+    bearing_rad: float  # direction of the ray seen from above, valid also when not on_ground
+
+
+def robot_rays(rays_cam: np.ndarray, T_robot_cam: np.ndarray) -> np.ndarray:
+    """Rotate optical-frame unit rays (..., 3) into the robot frame (..., 3)."""
+    return np.asarray(rays_cam, dtype=np.float64) @ T_robot_cam[:3, :3].T
+
+
+def ground_points(rays_robot: np.ndarray, origin_m: np.ndarray, plane_z_m: float,
+                  max_range_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Cut robot-frame rays (..., 3) from ``origin_m`` (3,) with the plane z = plane_z_m.
+
+    Returns the robot-frame ground points (..., 2) (NaN where there is no hit) and the
+    hit mask (...): the ray points down and meets the plane within ``max_range_m`` of the
+    robot centre (near the horizon a pixel covers metres of floor; beyond the field
+    the answer means nothing).
+    """
+    r = np.asarray(rays_robot, dtype=np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        down = r[..., 2] < -_MIN_DOWN
+        s = np.where(down, (plane_z_m - origin_m[2]) / np.where(down, r[..., 2], -1.0), np.nan)
+        xy = origin_m[:2] + s[..., None] * r[..., :2]
+        hit = down & (s > 0) & (np.hypot(xy[..., 0], xy[..., 1]) <= max_range_m)
+    xy[~hit] = np.nan
+    return xy, hit
+
+
+def fisheye_fix(model: FisheyeModel, T_robot_cam: np.ndarray, u_px: float, v_px: float,
+                plane_z_m: float, max_range_m: float) -> FisheyeFix | None:
+    """Ground point and bearing of one fisheye pixel (sub-pixel); None outside the lens circle."""
+    ray_cam = model.rays(np.array([[u_px, v_px]]))[0]
+    if not np.all(np.isfinite(ray_cam)):
+        return None
+    ray = robot_rays(ray_cam, T_robot_cam)
+    bearing = math.atan2(ray[1], ray[0]) if math.hypot(ray[0], ray[1]) > 1e-9 else 0.0
+    origin = T_robot_cam[:3, 3]
+    xy, hit = ground_points(ray, origin, plane_z_m, max_range_m)
+    if not bool(hit):
+        return FisheyeFix(False, 0.0, 0.0, 0.0, bearing)
+    x, y = float(xy[0]), float(xy[1])
+    return FisheyeFix(True, x, y, math.hypot(x, y), math.atan2(y, x))
+
+
+def solid_angle_per_pixel(rays: np.ndarray) -> np.ndarray:
+    """Solid angle (sr) each pixel sees, from the unit rays of all pixels (H, W, 3) -> (H, W)."""
+    du = np.gradient(rays, axis=1)
+    dv = np.gradient(rays, axis=0)
+    return np.linalg.norm(np.cross(du, dv), axis=-1)
+
+
+def expected_ball_area_px(rays_robot: np.ndarray, origin_m: np.ndarray, ball_radius_m: float,
+                          max_range_m: float) -> np.ndarray:
+    """Apparent area (px) of a ball lying on the floor where each pixel looks, (H, W, 3) -> (H, W).
+
+    The ball subtends 2 pi (1 - cos asin(R / D)) sr at distance D; divided by the pixel's
+    solid angle. NaN where the pixel does not see the floor.
+    """
+    xy, hit = ground_points(rays_robot, origin_m, ball_radius_m, max_range_m)
+    d = np.sqrt((xy[..., 0] - origin_m[0]) ** 2 + (xy[..., 1] - origin_m[1]) ** 2
+                + (ball_radius_m - origin_m[2]) ** 2)
+    with np.errstate(invalid="ignore"):
+        omega = 2.0 * np.pi * (1.0 - np.sqrt(1.0 - np.minimum(1.0, (ball_radius_m / d) ** 2)))
+        area = omega / solid_angle_per_pixel(rays_robot)
+    area[~hit] = np.nan
+    return area
+
+
+def ground_metres_per_pixel(ground_xy: np.ndarray) -> np.ndarray:
+    """Floor distance (m) one pixel step covers, the larger of the u and v steps: (H, W, 2) -> (H, W)."""
+    du = np.linalg.norm(np.gradient(ground_xy, axis=1), axis=-1)
+    dv = np.linalg.norm(np.gradient(ground_xy, axis=0), axis=-1)
+    return np.fmax(du, dv)
+

@@ -1,0 +1,158 @@
+"""The two ball locators of the seed (figures 11 and 12) as pure cores for the actors.
+
+Both run colour filtering -> red improvement -> blob extraction -> best ball blob, then
+their own geometry, and return a ``BallObservation`` in robot-local coordinates. Every
+matrix, map and table that does not change per frame is built once in ``__init__``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from kerberos.world import geometry as g
+from kerberos.world.field import Color, FieldConfig
+from kerberos.world.messages import BallObservation
+from kerberos.world.robot import RobotConfig
+from kerberos.world.vision import fisheye as fe
+from kerberos.world.vision import stereo as st
+from kerberos.world.vision.blobs import Blob, best_ball_blob, find_blobs, red_improvement
+from kerberos.world.vision.colors import ColorTable, mask_from_lut
+
+
+def _not_seen(source: str, t_ns: int, seq: int, bearing_rad: float = 0.0, area_px: int = 0) -> BallObservation:
+    return BallObservation(source=source, frame_seq=seq, t_ns=t_ns, seen=False, x_m=0.0, y_m=0.0, z_m=0.0,
+                           distance_m=0.0, bearing_rad=bearing_rad, sigma_m=0.0, blob_area_px=area_px,
+                           disparity_px=0.0)
+
+
+def _max_range_m(field: FieldConfig) -> float:
+    """Farther than any ball on the field can be from the keeper: the diagonal plus the goal."""
+    return math.hypot(field.length_m + field.goal_depth_m, field.width_m)
+
+
+class StereoBallLocator:
+    """Seed 4.3.5: ball blob in both images -> rectified, synchronised, occlusion-corrected
+    triangulation -> robot-local ball centre. Keeps the last right blob for the sync step."""
+
+    def __init__(self, robot: RobotConfig, field: FieldConfig, table: ColorTable, *,
+                 min_area_px: int = 6, min_roundness: float = 45.0, sigma_disp_px: float = 0.5,
+                 frame_period_ns: int = st.FRAME_PERIOD_NS, min_occlusion_px: float = 2.0,
+                 max_row_diff_px: float = 3.0, size_ratio: tuple[float, float] = (0.4, 2.5)) -> None:
+        self.robot, self.field = robot, field
+        self.rig = robot.stereo_rig()
+        rect = self.rig.rectification()
+        self._R1, self._R2, self._P1, self._P2 = rect["R1"], rect["R2"], rect["P1"], rect["P2"]
+        self.f_px = float(self._P1[0, 0])
+        self.baseline_m = float(-self._P2[0, 3] / self._P2[0, 0])
+        self.max_range_m = _max_range_m(field)
+        self._ball_lut = table.color_lut(Color.ORANGE)
+        self.min_area_px, self.min_roundness = min_area_px, min_roundness
+        self.sigma_disp_px, self.min_occlusion_px = sigma_disp_px, min_occlusion_px
+        self.max_gap_ns = 2 * frame_period_ns
+        self.max_row_diff_px, self.size_ratio = max_row_diff_px, size_ratio
+        self._prev_right: tuple[int, float, float] | None = None
+
+    def ball_blob(self, bgr: np.ndarray) -> Blob | None:
+        """Colour filter, red improvement, blobs, best ball blob of one raw image (H, W, 3)."""
+        mask = red_improvement(mask_from_lut(self._ball_lut, bgr))
+        return best_ball_blob(find_blobs(mask, self.min_area_px), self.min_area_px, self.min_roundness)
+
+    def locate(self, left: np.ndarray, left_t_ns: int, right: np.ndarray, right_t_ns: int,
+               pan_rad: float, seq: int) -> BallObservation:
+        """Ball from one stereo pair (raw BGR uint8 images); ``t_ns`` of the result is the left capture."""
+        blob_l, blob_r = self.ball_blob(left), self.ball_blob(right)
+        prev = self._prev_right
+        self._prev_right = None
+        if blob_r is not None:
+            rr = st.rectify_blob(blob_r, self.rig.right, self._R2, self._P2)
+            self._prev_right = (right_t_ns, rr.u_px, rr.v_px)
+        if blob_l is None or blob_r is None:
+            return _not_seen("stereo", left_t_ns, seq)
+        u, v = st.interpolate_to(left_t_ns, prev, self._prev_right, self.max_gap_ns)
+        rr = rr.shifted(u - rr.u_px, v - rr.v_px)
+        rl = st.rectify_blob(blob_l, self.rig.left, self._R1, self._P1)
+        # the same ball lies on the same rectified row; a different blob usually does not
+        if abs(rl.v_px - rr.v_px) > max(self.max_row_diff_px, 0.25 * blob_l.height_px):
+            return _not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
+        fix = st.stereo_fix(rl, rr, self._P1, self._P2, self.min_occlusion_px)
+        return self._observation(fix, blob_l, rl, left_t_ns, pan_rad, seq)
+
+    def _observation(self, fix: st.StereoFix, blob_l: Blob, rl: st.RectifiedBlob, t_ns: int,
+                     pan_rad: float, seq: int) -> BallObservation:
+        if not np.all(np.isfinite(fix.p_rect)):
+            return _not_seen("stereo", t_ns, seq, area_px=blob_l.area_px)
+        p_head = st.head_point_from_rectified(fix.p_rect, self.rig)
+        dist = float(np.linalg.norm(p_head))
+        # a blob far too big or too small for the distance it triangulates to is not the ball
+        seen_px = max(rl.width_px, blob_l.height_px)
+        expected_px = st.expected_diameter_px(dist, self.f_px, self.field.ball_radius_m)
+        lo, hi = self.size_ratio
+        if dist > self.max_range_m or not lo * expected_px <= seen_px <= hi * expected_px:
+            return _not_seen("stereo", t_ns, seq, area_px=blob_l.area_px)
+        x, y, z = (float(c) for c in g.apply(self.robot.T_robot_head(pan_rad), p_head))
+        sigma = st.disparity_sigma_m(float(fix.p_rect[2]), self.f_px, self.baseline_m, self.sigma_disp_px)
+        return BallObservation(source="stereo", frame_seq=seq, t_ns=t_ns, seen=True, x_m=x, y_m=y, z_m=z,
+                               distance_m=dist, bearing_rad=math.atan2(y, x), sigma_m=sigma,
+                               blob_area_px=blob_l.area_px, disparity_px=fix.disparity_px)
+
+
+class FisheyeBallLocator:
+    """Seed 4.4.2: ball blob in the fisheye image -> ray -> floor point, robot-local."""
+
+    def __init__(self, robot: RobotConfig, field: FieldConfig, table: ColorTable, *,
+                 min_area_px: int = 3, min_roundness: float = 40.0, sigma_px: float = 0.5,
+                 area_ratio: tuple[float, float] = (0.25, 8.0), body_margin_m: float = 0.0) -> None:
+        self.robot, self.field = robot, field
+        self.model = robot.fisheye_model()
+        self.T_robot_cam = robot.T_robot_fisheye()
+        self.max_range_m = _max_range_m(field)
+        self.min_area_px, self.min_roundness = min_area_px, min_roundness
+        self.sigma_px, self.area_ratio = sigma_px, area_ratio
+        self._half_body = (robot.body_length_m / 2.0 + body_margin_m, robot.body_width_m / 2.0 + body_margin_m)
+        self._ball_lut = table.color_lut(Color.ORANGE)
+        rays = fe.robot_rays(self.model.pixel_rays(), self.T_robot_cam)  # (H, W, 3), NaN outside the lens
+        origin = self.T_robot_cam[:3, 3]
+        ground, hit = fe.ground_points(rays, origin, field.ball_radius_m, self.max_range_m)
+        lens = np.all(np.isfinite(rays), axis=-1)
+        # pixels whose floor point is under the robot see the robot itself, never the ball
+        self.valid = (lens & ~(hit & self._in_body(ground[..., 0], ground[..., 1]))).astype(np.uint8)
+        self.expected_area_px = fe.expected_ball_area_px(rays, origin, field.ball_radius_m, self.max_range_m)
+        self.metres_per_px = fe.ground_metres_per_pixel(ground)
+
+    def _in_body(self, x_m, y_m):
+        with np.errstate(invalid="ignore"):
+            return (np.abs(x_m) <= self._half_body[0]) & (np.abs(y_m) <= self._half_body[1])
+
+    def _plausible(self, blob: Blob) -> bool:
+        """Size for where it is: a far ball is a few pixels, a near one hundreds."""
+        expected = self.expected_area_px[int(round(blob.cy_px)), int(round(blob.cx_px))]
+        if not np.isfinite(expected):  # above the horizon: a ball in the air, any size
+            return True
+        lo, hi = self.area_ratio
+        return lo * expected <= blob.area_px <= hi * expected
+
+    def ball_blob(self, bgr: np.ndarray) -> Blob | None:
+        """Colour filter (lens and own body masked), red improvement, blobs, best ball blob."""
+        mask = red_improvement(mask_from_lut(self._ball_lut, bgr) & self.valid)
+        blobs = [b for b in find_blobs(mask, self.min_area_px) if self._plausible(b)]
+        return best_ball_blob(blobs, self.min_area_px, self.min_roundness)
+
+    def locate(self, img: np.ndarray, t_ns: int, seq: int) -> BallObservation:
+        """Ball from one fisheye image (H, W, 3) BGR uint8. Above the horizon only the bearing
+        is known: the result is not seen, with ``bearing_rad`` set."""
+        blob = self.ball_blob(img)
+        if blob is None:
+            return _not_seen("fisheye", t_ns, seq)
+        fix = fe.fisheye_fix(self.model, self.T_robot_cam, blob.cx_px, blob.cy_px,
+                             self.field.ball_radius_m, self.max_range_m)
+        if fix is None or (fix.on_ground and self._in_body(fix.x_m, fix.y_m)):
+            return _not_seen("fisheye", t_ns, seq, area_px=blob.area_px)
+        if not fix.on_ground:
+            return _not_seen("fisheye", t_ns, seq, bearing_rad=fix.bearing_rad, area_px=blob.area_px)
+        sigma = self.sigma_px * float(self.metres_per_px[int(round(blob.cy_px)), int(round(blob.cx_px))])
+        return BallObservation(source="fisheye", frame_seq=seq, t_ns=t_ns, seen=True, x_m=fix.x_m, y_m=fix.y_m,
+                               z_m=self.field.ball_radius_m, distance_m=fix.range_m, bearing_rad=fix.bearing_rad,
+                               sigma_m=sigma if math.isfinite(sigma) else 0.0, blob_area_px=blob.area_px,
+                               disparity_px=0.0)

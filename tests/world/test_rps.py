@@ -1,0 +1,147 @@
+"""The RPS (seed 5.1): TimeToLive, merge priority, local->global with the pose at capture time."""
+
+import math
+
+import pytest
+
+from kerberos.world.field import FieldConfig
+from kerberos.world.messages import BallObservation, Odometry, PanState
+from kerberos.world.robot import RobotConfig
+from kerberos.world.rps import RPS, RPSConfig
+
+MS = 1_000_000
+T0 = 10_000 * MS
+FIELD, ROBOT = FieldConfig(), RobotConfig()
+HOME = (-4.15, 0.0, math.pi / 2)
+
+
+def odo(t_ns, x, y, theta=math.pi / 2, v=0.0, omega=0.0):
+    return Odometry(t_ns=t_ns, x_m=x, y_m=y, theta_rad=theta, v_mps=v, omega_radps=omega,
+                    left_mps=v, right_mps=v)
+
+
+def obs(source, t_ns, gx, gy, gz=0.11, pose=HOME, seen=True, seq=0, sigma=0.0):
+    """An observation of a ball at field (gx, gy, gz) by a keeper at ``pose``, robot-local."""
+    x0, y0, th = pose
+    dx, dy = gx - x0, gy - y0
+    lx, ly = math.cos(th) * dx + math.sin(th) * dy, -math.sin(th) * dx + math.cos(th) * dy
+    return BallObservation(source=source, frame_seq=seq, t_ns=t_ns, seen=seen, x_m=lx, y_m=ly,
+                           z_m=gz, distance_m=math.hypot(lx, ly), bearing_rad=math.atan2(ly, lx),
+                           sigma_m=sigma, blob_area_px=200, disparity_px=8.0)
+
+
+def unseen(source, t_ns, seq=0):
+    return BallObservation(source=source, frame_seq=seq, t_ns=t_ns, seen=False, x_m=0.0, y_m=0.0,
+                           z_m=0.0, distance_m=0.0, bearing_rad=0.0, sigma_m=0.0, blob_area_px=0,
+                           disparity_px=0.0)
+
+
+def make_rps(**cfg):
+    rps = RPS(FIELD, ROBOT, RPSConfig(**cfg))
+    rps.on_odometry(odo(T0 - 100 * MS, *HOME[:2]))
+    return rps
+
+
+def test_ball_time_to_live():
+    rps = make_rps(ball_ttl_s=0.5)
+    ws = rps.on_ball(obs("stereo", T0, -2.0, 1.0, seq=7), T0 + 20 * MS)
+    assert ws.ball_valid and ws.ball_source == "stereo" and ws.obs_source == "stereo"
+    assert ws.obs_frame_seq == 7 and ws.t_ns == T0
+    assert (ws.ball_x_m, ws.ball_y_m, ws.ball_z_m) == pytest.approx((-2.0, 1.0, 0.11))
+    assert ws.ball_ttl_s == pytest.approx(0.48) and ws.ball_age_s == pytest.approx(0.02)
+    ws = rps.on_ball(unseen("fisheye", T0 + 300 * MS), T0 + 310 * MS)
+    assert ws.ball_valid and ws.ball_source == "prediction"
+    assert ws.ball_x_m == pytest.approx(-2.0) and ws.ball_ttl_s == pytest.approx(0.19)
+    ws = rps.state(T0 + 510 * MS)
+    assert not ws.ball_valid and ws.ball_source == "none" and ws.ball_ttl_s < 0.0
+    assert ws.obs_source == "none" and not ws.ball_moving
+    assert len(rps.ball.track) == 0  # removed with the ball
+
+
+def test_never_seen_ball_is_invalid():
+    ws = make_rps().state(T0)
+    assert not ws.ball_valid and ws.ball_source == "none"
+    assert ws.ball_ttl_s == -100.0 and ws.ball_age_s == 1e6
+
+
+def test_fisheye_does_not_override_a_fresh_stereo_ball():
+    rps = make_rps()
+    rps.on_ball(obs("stereo", T0, -2.0, 1.0), T0 + 30 * MS)
+    ws = rps.on_ball(obs("fisheye", T0 + 50 * MS, -2.5, 0.0), T0 + 55 * MS)
+    assert ws.ball_source == "prediction" and ws.obs_source == "fisheye"
+    assert (ws.ball_x_m, ws.ball_y_m) == pytest.approx((-2.0, 1.0))
+    assert rps.counts["overridden"] == 1
+    # the stereo ball is 100 ms old: the fisheye takes over, trusted on the ground only
+    ws = rps.on_ball(obs("fisheye", T0 + 100 * MS, -2.1, 0.9, gz=0.6), T0 + 105 * MS)
+    assert ws.ball_source == "fisheye"
+    assert (ws.ball_x_m, ws.ball_y_m, ws.ball_z_m) == pytest.approx((-2.1, 0.9, 0.11))
+    ws = rps.on_ball(obs("stereo", T0 + 110 * MS, -2.15, 0.85), T0 + 150 * MS)
+    assert ws.ball_source == "stereo" and ws.ball_x_m == pytest.approx(-2.15)
+
+
+def test_late_frames_and_airborne_fisheye_are_not_used():
+    rps = make_rps()
+    rps.on_ball(obs("stereo", T0 + 100 * MS, -2.0, 1.0), T0 + 130 * MS)
+    ws = rps.on_ball(obs("stereo", T0 + 60 * MS, -1.0, 1.0), T0 + 135 * MS)
+    assert ws.ball_source == "prediction" and ws.ball_x_m == pytest.approx(-2.0)
+    assert rps.counts["stale"] == 1
+    lob = make_rps()
+    for i in range(5):  # a lob seen by the stereo camera, then lost by it
+        t = i * 0.033
+        t_ns = T0 + round(t * 1e9)
+        lob.on_ball(obs("stereo", t_ns, -1.0 - 3 * t, 0.0, 0.11 + 4 * t - 4.905 * t * t), t_ns)
+    ws = lob.on_ball(obs("fisheye", T0 + 250 * MS, -3.0, 0.0), T0 + 250 * MS)
+    assert ws.ball_source == "prediction" and lob.counts["untrusted"] == 1
+    assert ws.ball_z_m > 0.5 and ws.ball_x_m == pytest.approx(-1.0 - 3 * 0.25, abs=1e-3)
+
+
+def test_weighted_merge_fuses_by_inverse_variance():
+    rps = make_rps(merge="weighted")
+    for i in range(3):
+        rps.on_ball(obs("stereo", T0 + i * 33 * MS, -2.0, 1.0, sigma=0.1), T0 + i * 33 * MS)
+    ws = rps.on_ball(obs("fisheye", T0 + 80 * MS, -2.0, 1.6, sigma=0.2), T0 + 80 * MS)
+    assert ws.ball_source == "fisheye"
+    assert ws.ball_y_m == pytest.approx(1.0 + 0.6 * (1 / 0.04) / (1 / 0.01 + 1 / 0.04))
+
+
+def test_local_to_global_uses_the_pose_at_capture_time():
+    rps = RPS(FIELD, ROBOT)
+    rps.on_odometry(odo(T0, -4.15, -0.5, v=1.0))  # driving along field +y
+    rps.on_odometry(odo(T0 + 100 * MS, -4.15, -0.4, v=1.0))
+    rps.on_odometry(odo(T0 + 200 * MS, -4.15, -0.3, v=1.0))
+    # captured at 50 ms, when the keeper was at y = -0.45; processed after it moved on
+    seen_from = (-4.15, -0.45, math.pi / 2)
+    ws = rps.on_ball(obs("stereo", T0 + 50 * MS, -3.0, 0.2, pose=seen_from), T0 + 200 * MS)
+    assert (ws.ball_x_m, ws.ball_y_m) == pytest.approx((-3.0, 0.2), abs=1e-9)
+    assert (ws.self_x_m, ws.self_y_m) == pytest.approx(seen_from[:2])
+    # captured 50 ms after the newest odometry: dead-reckoned with its speed
+    ahead = (-4.15, -0.25, math.pi / 2)
+    ws = rps.on_ball(obs("stereo", T0 + 250 * MS, -3.0, 0.2, pose=ahead), T0 + 260 * MS)
+    assert (ws.ball_x_m, ws.ball_y_m) == pytest.approx((-3.0, 0.2), abs=1e-9)
+    assert ws.self_v_mps == 1.0
+    far_ahead = rps.me.pose_at(T0 + 5_000 * MS)
+    assert far_ahead[1] == pytest.approx(-0.3 + 0.2)  # extrapolation is capped
+
+
+def test_heading_interpolates_across_the_wrap():
+    rps = RPS(FIELD, ROBOT)
+    rps.on_odometry(odo(T0, 0.0, 0.0, theta=math.pi - 0.1))
+    rps.on_odometry(odo(T0 + 100 * MS, 0.0, 0.0, theta=-math.pi + 0.1))
+    assert abs(rps.me.pose_at(T0 + 50 * MS)[2]) == pytest.approx(math.pi)
+    assert rps.me.pose_at(T0 + 25 * MS)[2] == pytest.approx(math.pi - 0.05)
+
+
+def test_world_state_carries_track_self_and_pan():
+    rps = make_rps()
+    rps.on_pan(PanState(t_ns=T0, angle_rad=-1.2, target_rad=-1.2, moving=False))
+    for i in range(6):
+        t_ns = T0 + i * 33 * MS
+        ws = rps.on_ball(obs("stereo", t_ns, -1.0 - 2.0 * i * 0.033, 0.5 + 1.0 * i * 0.033, seq=i),
+                         t_ns + 5 * MS)
+    assert ws.ball_moving and ws.obs_frame_seq == 5
+    assert (ws.ball_vx_mps, ws.ball_vy_mps, ws.ball_vz_mps) == pytest.approx((-2.0, 1.0, 0.0))
+    assert (ws.self_x_m, ws.self_y_m, ws.self_theta_rad) == pytest.approx(HOME)
+    assert ws.pan_rad == -1.2
+    later = rps.state(T0 + 265 * MS)
+    assert later.ball_source == "prediction" and later.t_ns == T0 + 265 * MS
+    assert later.ball_x_m == pytest.approx(-1.0 - 2.0 * 0.265)

@@ -1,0 +1,208 @@
+"""Track models (seed 5.2) against numpy.polyfit, and the ball track's decisions."""
+
+import math
+
+import numpy as np
+import pytest
+
+from kerberos.world import track as tr
+from kerberos.world.track import BallTrack, SlidingLinearModel, SlidingParabolicModel, TrackConfig
+
+NS = 1_000_000_000
+T0_NS = 123 * NS  # tracks start at an arbitrary monotonic time
+
+
+def _noisy_line(n, seed=0, t0=5000.0):
+    """n points of a ball rolling at about 1.5 m/s, irregular frame times, 2 cm noise."""
+    rng = np.random.default_rng(seed)
+    t = t0 + np.cumsum(rng.uniform(0.02, 0.05, n))
+    x = -1.0 - 1.2 * (t - t0) + rng.normal(0.0, 0.02, n)
+    y = 0.5 + 0.9 * (t - t0) + rng.normal(0.0, 0.02, n)
+    return t, x, y
+
+
+def _check_linear_against_polyfit(model, t, x, y):
+    n = len(model)
+    tw, xw, yw = t[-n:], x[-n:], y[-n:]
+    (vx, px), (vy, py) = np.polyfit(tw - tw[0], xw, 1), np.polyfit(tw - tw[0], yw, 1)
+    np.testing.assert_allclose(model.velocity(), (vx, vy), rtol=1e-9)
+    t_q = tw[-1] + 0.2
+    tau = t_q - tw[0]
+    np.testing.assert_allclose(model.position_at(t_q), (px + vx * tau, py + vy * tau), rtol=1e-9)
+
+
+def test_linear_model_matches_polyfit_while_filling_and_sliding():
+    t, x, y = _noisy_line(60)
+    model = SlidingLinearModel(10)
+    for i in range(len(t)):
+        model.add(t[i], x[i], y[i])
+        assert len(model) == min(i + 1, 10)
+        assert model.t_first_s == t[max(0, i - 9)]
+        if i >= 1:
+            _check_linear_against_polyfit(model, t[: i + 1], x[: i + 1], y[: i + 1])
+
+
+def test_linear_model_matches_polyfit_after_many_slides():
+    t, x, y = _noisy_line(5000, seed=3)
+    model = SlidingLinearModel(10)
+    for i in range(len(t)):
+        model.add(t[i], x[i], y[i])
+        if i % 97 == 0 and i > 10:  # both between and right after the periodic rebuilds
+            _check_linear_against_polyfit(model, t[: i + 1], x[: i + 1], y[: i + 1])
+    _check_linear_against_polyfit(model, t, x, y)
+
+
+def test_linear_model_recursion_alone_matches_polyfit(monkeypatch):
+    monkeypatch.setattr(tr, "_REBUILD_EVERY", 10**9)  # the seed's eqs. (23)-(27) only
+    t, x, y = _noisy_line(1000, seed=5)
+    model = SlidingLinearModel(10)
+    for i in range(len(t)):
+        model.add(t[i], x[i], y[i])
+    _check_linear_against_polyfit(model, t, x, y)
+
+
+def test_linear_model_rejects_time_going_backwards():
+    model = SlidingLinearModel(10)
+    model.add(1.0, 0.0, 0.0)
+    with pytest.raises(ValueError):
+        model.add(0.5, 0.0, 0.0)
+
+
+def test_is_moving_is_the_square_mean_mean_square_spread():
+    rng = np.random.default_rng(1)
+    still = SlidingLinearModel(10)
+    pts = rng.normal(0.0, 0.01, (10, 2)) + (-3.0, 1.0)
+    for i, (px, py) in enumerate(pts):
+        still.add(i * 0.033, px, py)
+    assert still.std_m() == pytest.approx(math.sqrt(pts.var(axis=0).sum()), rel=1e-6)
+    assert not still.is_moving(0.03)
+    t, x, y = _noisy_line(10)
+    rolling = SlidingLinearModel(10)
+    for i in range(10):
+        rolling.add(t[i], x[i], y[i])
+    assert rolling.is_moving(0.03)
+
+
+def _lob(t, v0=(-3.0, 0.4, 4.0), p0=(-1.0, 0.5, 0.11), g=9.81):
+    return (p0[0] + v0[0] * t, p0[1] + v0[1] * t, p0[2] + v0[2] * t - 0.5 * g * t * t)
+
+
+def test_parabolic_model_matches_polyfit_after_slides():
+    rng = np.random.default_rng(2)
+    t = 40.0 + np.cumsum(rng.uniform(0.02, 0.04, 300))
+    z = 1.0 + 2.0 * np.sin(t) + rng.normal(0.0, 0.01, t.size)
+    model = SlidingParabolicModel(10, fit_gravity=True)
+    for i in range(t.size):
+        model.add(t[i], 0.0, 0.0, z[i])
+    tw = t[-10:] - t[-10]
+    a, v, p = np.polyfit(tw, z[-10:], 2)
+    assert model.accel_z() == pytest.approx(2.0 * a, rel=1e-9)
+    assert model.position_at(t[-1])[2] == pytest.approx(p + v * tw[-1] + a * tw[-1] ** 2, rel=1e-9)
+    assert model.velocity()[2] == pytest.approx(v + 2.0 * a * tw[-1], rel=1e-9)
+
+
+def test_parabolic_fit_recovers_g_and_the_landing_point_of_a_lob():
+    rng = np.random.default_rng(4)
+    model = SlidingParabolicModel(10, fit_gravity=True)
+    for i in range(10):
+        t = i / 30.0
+        x, y, z = _lob(t)
+        model.add(t, x + rng.normal(0, 0.002), y + rng.normal(0, 0.002), z + rng.normal(0, 0.002))
+    assert model.accel_z() == pytest.approx(-9.81, abs=0.6)
+    t_land_true = 4.0 / (0.5 * 9.81)
+    t_land = model.time_at_height(0.11)
+    assert t_land == pytest.approx(t_land_true, abs=0.02)
+    x_land, y_land, _ = model.position_at(t_land)
+    assert (x_land, y_land) == pytest.approx(_lob(t_land_true)[:2], abs=0.06)
+
+
+def test_ball_track_lob_uses_the_parabola_with_fixed_gravity():
+    track = BallTrack(TrackConfig(), ball_radius_m=0.11)
+    for i in range(6):
+        t = i / 30.0
+        track.add(T0_NS + round(t * NS), *_lob(t))
+    assert track.airborne
+    now = T0_NS + round(5 / 30.0 * NS)
+    t_until, x, y = track.landing(now)
+    t_land = 4.0 / (0.5 * 9.81)
+    assert t_until == pytest.approx(t_land - 5 / 30.0, abs=1e-6)
+    assert (x, y) == pytest.approx(_lob(t_land)[:2], abs=1e-5)
+    assert track.predict(now + 2 * NS)[2] == 0.11  # clamped at rolling height after landing
+
+
+def _shot(track, n, start=(-0.5, 1.0), aim=(-4.15, -0.3), speed=4.0, noise=0.01, seed=0):
+    """Feed n frames of a straight shot; returns the time of the last frame."""
+    rng = np.random.default_rng(seed)
+    d = np.subtract(aim, start)
+    v = speed * d / np.linalg.norm(d)
+    for i in range(n):
+        t_ns = T0_NS + i * 33_000_000
+        p = np.add(start, v * (i * 0.033)) + rng.normal(0.0, noise, 2)
+        track.add(t_ns, p[0], p[1], 0.11)
+    return T0_NS + (n - 1) * 33_000_000, v
+
+
+def test_crossing_of_a_straight_shot():
+    track = BallTrack()
+    now, v = _shot(track, 10)
+    t_until, y, z = track.crossing_x(-4.15, now)
+    x_now = -0.5 + v[0] * 9 * 0.033
+    assert t_until == pytest.approx((-4.15 - x_now) / v[0], abs=0.03)
+    assert y == pytest.approx(-0.3, abs=0.05)
+    assert z == 0.11
+    assert track.crossing_x(0.0, now) is None  # a line behind the ball: moving away from it
+
+
+def test_no_crossing_for_a_still_ball_or_too_few_points():
+    track = BallTrack()
+    now, v = _shot(track, 2, noise=0.0)
+    assert not track.ready and track.velocity() == (0.0, 0.0, 0.0)
+    assert track.crossing_x(-4.15, now) is None
+    newest = (-0.5 + v[0] * 0.033, 1.0 + v[1] * 0.033, 0.11)
+    assert track.predict(now + NS) == pytest.approx(newest)  # held, not extrapolated
+    still = BallTrack()
+    now, _ = _shot(still, 10, speed=0.0, noise=0.005)
+    assert not still.is_moving()
+    assert still.crossing_x(-4.15, now) is None
+
+
+def test_rebound_resets_the_track_and_noise_does_not():
+    track = BallTrack()
+    _shot(track, 200, speed=0.0, noise=0.03, seed=7)
+    assert track.resets == 0
+    track = BallTrack()
+    dt = 0.033
+    resets = []
+    for i in range(30):  # rolls to the keeper at x = -4.0 at 4 m/s, then back at 3 m/s
+        t = i * dt
+        x = -2.0 - 4.0 * t if t <= 0.5 else -4.0 + 3.0 * (t - 0.5)
+        resets.append(track.add(T0_NS + round(t * NS), x, 0.2, 0.11))
+    first = resets.index(True)
+    assert 0.5 / dt < first <= 0.5 / dt + 4
+    assert resets.count(True) == 1
+    assert track.velocity()[0] == pytest.approx(3.0, abs=0.05)
+
+
+def test_a_single_outlier_is_dropped():
+    track = BallTrack()
+    now, _ = _shot(track, 10, speed=0.0, noise=0.0)
+    assert not track.add(now + 33_000_000, -0.5 + 0.3, 1.0, 0.11)  # suspect: held back
+    assert not track.add(now + 66_000_000, -0.5, 1.0, 0.11)  # the track goes on: an outlier
+    assert track.resets == 0 and len(track) == 10
+    assert track.predict(now + 66_000_000)[:2] == pytest.approx((-0.5, 1.0), abs=1e-9)
+
+
+def test_the_gate_widens_with_the_observations_own_error():
+    track = BallTrack()
+    now, _ = _shot(track, 10, speed=0.0, noise=0.0)
+    assert not track.add(now + 33_000_000, -0.5 + 0.6, 1.0, 0.11, sigma_m=0.3)
+    assert track.last_t_ns == now + 33_000_000  # taken into the models, not held back
+    assert track.add(now + 66_000_000, -0.5 + 1.0, 1.0, 0.11, sigma_m=0.05)
+
+
+def test_older_points_are_ignored():
+    track = BallTrack()
+    now, _ = _shot(track, 5)
+    before = len(track)
+    assert not track.add(now - 1, 3.0, 3.0, 0.11)
+    assert len(track) == before and track.last_t_ns == now

@@ -1,0 +1,153 @@
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from kerberos.world import geometry as g
+from kerberos.world.field import NOMINAL_BGR, Color
+from kerberos.world.vision.locate import FisheyeBallLocator, StereoBallLocator
+
+from .scenes import draw_ball, field_image, fisheye_image, stereo_pair
+
+MS = 1_000_000
+
+
+@pytest.fixture()
+def stereo(robot, field, table):
+    return StereoBallLocator(robot, field, table)
+
+
+@pytest.fixture(scope="module")
+def fisheye(robot, field, table):
+    return FisheyeBallLocator(robot, field, table)
+
+
+def _err(obs, p):
+    return math.dist((obs.x_m, obs.y_m, obs.z_m), p)
+
+
+@pytest.mark.parametrize("p", [(0.3, -1.5, 0.11), (0.5, -3.0, 0.11), (-0.8, -5.0, 0.5), (0.2, -0.7, 0.3)])
+def test_stereo_locates_a_drawn_ball(robot, stereo, p):
+    left, right = stereo_pair(robot, p, robot.pan_home_rad)
+    obs = stereo.locate(left, 5 * MS, right, 5 * MS, robot.pan_home_rad, seq=7)
+    assert obs.seen and obs.source == "stereo" and obs.frame_seq == 7 and obs.t_ns == 5 * MS
+    assert _err(obs, p) < 0.02 * math.dist(p, (0.0, 0.0, robot.head_height_m))
+    assert obs.bearing_rad == pytest.approx(math.atan2(p[1], p[0]), abs=0.01)
+    head = g.apply(g.invert(robot.T_robot_head(robot.pan_home_rad)), np.asarray(p))
+    assert obs.distance_m == pytest.approx(np.linalg.norm(head), rel=0.02)
+    assert obs.disparity_px == pytest.approx(stereo.f_px * stereo.baseline_m / head[0], rel=0.03)
+    assert 0 < obs.sigma_m < 0.1 * obs.distance_m and obs.blob_area_px > 0
+    assert all(type(getattr(obs, k)) is float for k in ("x_m", "y_m", "z_m", "sigma_m", "disparity_px"))
+
+
+def test_stereo_follows_the_pan_angle(robot, stereo):
+    p = (2.5, 0.4, 0.11)  # in front of the robot: the head is turned to pan 0
+    left, right = stereo_pair(robot, p, 0.0)
+    obs = stereo.locate(left, 0, right, 0, 0.0, seq=1)
+    assert obs.seen and _err(obs, p) < 0.05
+    assert not stereo.locate(left, 0, right, 0, robot.pan_home_rad, seq=2).x_m == pytest.approx(p[0], abs=0.5)
+
+
+def test_stereo_no_ball_or_ball_in_one_image_only(robot, stereo):
+    left, right = stereo_pair(robot, (0.3, -2.0, 0.11), robot.pan_home_rad)
+    empty = field_image(240, 320)
+    for l_img, r_img in ((empty, empty), (left, empty), (empty, right)):
+        obs = stereo.locate(l_img, 0, r_img, 0, robot.pan_home_rad, seq=3)
+        assert not obs.seen and (obs.x_m, obs.y_m, obs.z_m, obs.distance_m) == (0.0, 0.0, 0.0, 0.0)
+
+
+def test_stereo_rejects_blobs_on_different_rows(robot, stereo):
+    left, _ = stereo_pair(robot, (0.3, -2.0, 0.11), robot.pan_home_rad)
+    _, right = stereo_pair(robot, (0.3, -2.0, 0.60), robot.pan_home_rad)
+    assert not stereo.locate(left, 0, right, 0, robot.pan_home_rad, seq=1).seen
+
+
+def test_stereo_rejects_a_blob_too_big_for_its_distance(robot, stereo):
+    # a big orange disc whose disparity says 5 m: a ball there would be 6x smaller
+    left, right = field_image(240, 320), field_image(240, 320)
+    cv2.circle(left, (170, 120), 40, NOMINAL_BGR[Color.ORANGE], -1)
+    cv2.circle(right, (163, 120), 40, NOMINAL_BGR[Color.ORANGE], -1)
+    assert not stereo.locate(left, 0, right, 0, robot.pan_home_rad, seq=1).seen
+
+
+def test_stereo_synchronises_the_right_image_to_the_left_capture(robot, field, table):
+    # a ball rolling across the view at 1.5 m/s; the right camera captures 20 ms before the left
+    pan = robot.pan_home_rad
+    def at(t_s):
+        return (-0.5 + 1.5 * t_s, -2.5, 0.11)
+    synced = StereoBallLocator(robot, field, table)
+    unsynced = StereoBallLocator(robot, field, table)
+    for k in range(3):
+        t_left, t_right = 0.02 + 0.04 * k, 0.04 * k
+        left, _ = stereo_pair(robot, at(t_left), pan)
+        _, right = stereo_pair(robot, at(t_right), pan)
+        a = synced.locate(left, round(t_left * 1e9), right, round(t_right * 1e9), pan, seq=k)
+        b = unsynced.locate(left, round(t_left * 1e9), right, round(t_right * 1e9), pan, seq=k)
+        unsynced._prev_right = None  # forget the motion: every frame as if the first
+    assert a.seen and b.seen and a.t_ns == round(t_left * 1e9)
+    assert _err(b, at(t_left)) > 0.15
+    assert _err(a, at(t_left)) < 0.03 * 2.5 and _err(a, at(t_left)) < 0.3 * _err(b, at(t_left))
+
+
+@pytest.mark.parametrize("p", [(0.6, 0.0), (0.0, -1.5), (-2.0, 2.0), (3.0, -4.5), (0.3, 6.0)])
+def test_fisheye_locates_a_drawn_ball(robot, fisheye, p):
+    obs = fisheye.locate(fisheye_image(robot, (*p, 0.11)), 9 * MS, seq=4)
+    assert obs.seen and obs.source == "fisheye" and obs.t_ns == 9 * MS and obs.frame_seq == 4
+    r = math.hypot(*p)
+    assert math.hypot(obs.x_m - p[0], obs.y_m - p[1]) < 0.01 * r + 0.02
+    assert obs.z_m == pytest.approx(0.11) and obs.distance_m == pytest.approx(r, rel=0.02)
+    assert obs.bearing_rad == pytest.approx(math.atan2(p[1], p[0]), abs=0.01)
+    assert 0 < obs.sigma_m < 0.1 * r
+
+
+def test_fisheye_ball_in_the_air_gives_the_bearing_only(robot, fisheye):
+    obs = fisheye.locate(fisheye_image(robot, (1.5, 2.0, 0.85)), 0, seq=1)
+    assert not obs.seen and obs.bearing_rad == pytest.approx(math.atan2(2.0, 1.5), abs=0.02)
+    assert (obs.x_m, obs.y_m, obs.distance_m) == (0.0, 0.0, 0.0)
+
+
+def test_fisheye_ignores_noise_and_its_own_body(robot, fisheye):
+    img = fisheye_image(robot, (1.5, 1.0, 0.11))
+    rng = np.random.default_rng(2)
+    specks = rng.integers(0, 400, (40, 2))
+    img[specks[:, 1], specks[:, 0]] = NOMINAL_BGR[Color.ORANGE]
+    obs = fisheye.locate(img, 0, seq=1)
+    assert obs.seen and math.hypot(obs.x_m - 1.5, obs.y_m - 1.0) < 0.05
+    # an orange patch right under the camera is part of the robot, never the ball
+    body = fisheye_image(robot, (0.1, 0.05, 0.11))
+    assert not fisheye.locate(body, 0, seq=2).seen
+    assert fisheye.valid[200, 200] == 0 and fisheye.valid[200, 360] == 1 and fisheye.valid[0, 0] == 0
+
+
+def test_fisheye_rejects_a_blob_far_too_small_for_where_it_is(robot, fisheye):
+    img = field_image(400, 400)
+    img[150:152, 250:252] = NOMINAL_BGR[Color.ORANGE]  # 4 px where a ball would be ~300 px
+    assert fisheye.locate(img, 0, seq=1).blob_area_px == 0
+    img = field_image(400, 400)
+    draw_ball(img, robot.fisheye_model(), g.apply(g.invert(robot.T_robot_fisheye()), np.array([1.0, 0.6, 0.11])))
+    assert fisheye.locate(img, 0, seq=1).seen
+
+
+def test_stereo_and_fisheye_on_rendered_frames(robot, field, table, fisheye):
+    # the simulator's renderer: shaded ball, carpet texture, lines, walls, goals, sensor noise
+    from kerberos.sim.render import Renderer
+    from kerberos.sim.scene import Scene
+
+    renderer = Renderer(field, robot, seed=5)
+    stereo = StereoBallLocator(robot, field, table)
+    keeper, pan = (-4.2, 0.3, math.pi / 2), robot.pan_home_rad
+    T_robot_field = g.invert(g.field_from_robot(*keeper))
+    left, right = np.empty((240, 320, 3), np.uint8), np.empty((240, 320, 3), np.uint8)
+    fish = np.empty((400, 400, 3), np.uint8)
+    for k, (dist, lateral) in enumerate([(1.5, 0.2), (3.0, -0.3), (5.0, 0.4)]):
+        ball = (keeper[0] + dist, keeper[1] + lateral, 0.11)
+        scene = Scene(ball, (0.0, 0.0, 0.0), keeper)
+        renderer.render_stereo("left", scene, pan, 0.0, left)
+        renderer.render_stereo("right", scene, pan, 0.0, right)
+        renderer.render_fisheye(scene, fish)
+        p = g.apply(T_robot_field, np.asarray(ball))
+        obs = stereo.locate(left, k * 40 * MS, right, k * 40 * MS, pan, seq=k)
+        assert obs.seen and _err(obs, p) < 0.1 * obs.distance_m, dist
+        f_obs = fisheye.locate(fish, k * 40 * MS, seq=k)
+        assert f_obs.seen and math.hypot(f_obs.x_m - p[0], f_obs.y_m - p[1]) < 0.1 * math.hypot(p[0], p[1])

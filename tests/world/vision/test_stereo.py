@@ -1,0 +1,163 @@
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from kerberos.world import geometry as g
+from kerberos.world.cameras import PinholeModel, StereoRig
+from kerberos.world.vision import stereo as st
+from kerberos.world.vision.blobs import Blob, find_blobs
+
+
+def _point_blob(u, v, half=3):
+    return Blob(50, float(u), float(v), int(u) - half, int(v) - half, int(u) + half, int(v) + half, 90.0)
+
+
+def _rectified_pair(rig, p_head):
+    rect = rig.rectification()
+    out = []
+    for cam, t_head_cam, R, P in ((rig.left, rig.T_head_left(), rect["R1"], rect["P1"]),
+                                  (rig.right, rig.T_head_right(), rect["R2"], rect["P2"])):
+        uv = cam.project(g.apply(g.invert(t_head_cam), p_head)[None])[0]
+        if not (0 <= uv[0] < cam.width_px and 0 <= uv[1] < cam.height_px):
+            return None
+        out.append(st.rectify_blob(_point_blob(*uv), cam, R, P))
+    return out
+
+
+@pytest.mark.parametrize("rpy", [(0.0, 0.0, 0.0), (0.01, -0.02, 0.015)])
+def test_triangulation_recovers_points_projected_through_the_rig(robot, rpy):
+    base = robot.stereo_rig()
+    rig = StereoRig(base.left, base.right, base.baseline_m, right_rpy_rad=rpy)
+    rect = rig.rectification()
+    rng = np.random.default_rng(5)
+    checked = 0
+    for p_head in rng.uniform([0.5, -3.0, -1.5], [9.0, 3.0, 1.5], (400, 3)):
+        pair = _rectified_pair(rig, p_head)
+        if pair is None:
+            continue
+        fix = st.stereo_fix(*pair, rect["P1"], rect["P2"])
+        est = st.head_point_from_rectified(fix.p_rect, rig)
+        assert np.linalg.norm(est - p_head) < 1e-4 * np.linalg.norm(p_head)
+        assert fix.occlusion == "none" and fix.disparity_px > 0
+        checked += 1
+    assert checked > 50
+
+
+def test_equation_8_and_non_positive_disparity(robot):
+    rect = robot.stereo_rig().rectification()
+    P1, P2 = rect["P1"], rect["P2"]
+    f, b = P1[0, 0], -P2[0, 3] / P2[0, 0]
+    p, d = st.triangulate(P1[0, 2] + 10.0, P1[1, 2], P1[0, 2] + 2.0, P1, P2)
+    assert d == pytest.approx(8.0) and p[2] == pytest.approx(f * b / 8.0)
+    assert p[0] == pytest.approx(10.0 * p[2] / f) and p[1] == pytest.approx(0.0)
+    p, d = st.triangulate(100.0, 100.0, 101.0, P1, P2)
+    assert d < 0 and np.isnan(p).all()
+
+
+def test_quantisation_error_model_matches_the_seed(robot):
+    rect = robot.stereo_rig().rectification()
+    f, b = rect["P1"][0, 0], -rect["P2"][0, 3] / rect["P2"][0, 0]
+    # seed 4.3.2: half a pixel is ~1 cm at 50 cm and ~1 m at 8 m
+    assert 0.002 < st.disparity_sigma_m(0.5, f, b, 0.5) < 0.02
+    assert 0.5 < st.disparity_sigma_m(8.0, f, b, 0.5) < 2.0
+    assert st.disparity_sigma_m(8.0, f, b) == pytest.approx(4 * st.disparity_sigma_m(4.0, f, b))
+
+
+def test_interpolate_to_moves_the_right_blob_to_the_left_capture_time():
+    prev, cur = (0, 100.0, 50.0), (40_000_000, 110.0, 48.0)
+    assert st.interpolate_to(20_000_000, prev, cur) == pytest.approx((105.0, 49.0))
+    assert st.interpolate_to(60_000_000, prev, cur) == pytest.approx((115.0, 47.0))
+    assert st.interpolate_to(40_000_000, prev, cur) == pytest.approx((110.0, 48.0))
+    # never more than one frame interval away from the newest observation
+    assert st.interpolate_to(200_000_000, prev, cur) == pytest.approx((120.0, 46.0))
+    assert st.interpolate_to(20_000_000, None, cur) == (110.0, 48.0)
+    assert st.interpolate_to(20_000_000, (-50_000_000, 90.0, 50.0), cur) == (110.0, 48.0)  # too old
+    assert st.interpolate_to(20_000_000, cur, cur) == (110.0, 48.0)
+
+
+def _rb(u, left, right, touches_left=False, touches_right=False):
+    return st.RectifiedBlob(u, 100.0, left, right, touches_left, touches_right)
+
+
+def test_occlusion_side_rules():
+    ball_l = _rb(100.0, 90.0, 110.0)
+    assert st.occlusion_side(ball_l, _rb(90.5, 80.0, 101.0)) == "none"
+    # nearer occluder: the hidden edge has the larger disparity
+    assert st.occlusion_side(ball_l, _rb(85.0, 80.0, 90.0)) == "right"  # W_l > W_r
+    assert st.occlusion_side(_rb(105.0, 100.0, 110.0), _rb(90.0, 80.0, 100.0)) == "left"  # W_r > W_l
+    # the image border clips the right image's ball on the left, though W_l > W_r
+    assert st.occlusion_side(ball_l, _rb(95.0, 90.0, 100.0, touches_left=True)) == "left"
+    assert st.occlusion_side(_rb(100.0, 95.0, 105.0, touches_right=True), _rb(90.0, 80.0, 100.0)) == "right"
+
+
+def test_equation_10_shifts_the_right_centre_by_half_the_width_difference():
+    left, right = _rb(100.0, 90.0, 110.0), _rb(85.0, 80.0, 90.0)
+    assert st.corrected_right_u(left, right, "right") == pytest.approx(90.0)
+    assert st.corrected_right_u(left, right, "left") == pytest.approx(80.0)
+    assert st.corrected_right_u(left, right, "none") == 85.0
+
+
+# --- drawn discs on an ideal rig (no distortion): a nearer box hides part of the ball ------
+
+_RIG = StereoRig(PinholeModel.from_fov(320, 240, 60.0), PinholeModel.from_fov(320, 240, 60.0), 0.12)
+
+
+def _project(p_left, right: bool):
+    cam = _RIG.right if right else _RIG.left
+    p = g.apply(_RIG.T_right_left(), p_left) if right else p_left
+    return cam.project(np.asarray(p)[None])[0]
+
+
+def _ball_masks(ball_left_cam, radius_m, occluder_x_m=None, occluder_z_m=None, hide_right_of=True):
+    masks = []
+    for right in (False, True):
+        m = np.zeros((240, 320), np.uint8)
+        u, v = _project(ball_left_cam, right)
+        r_px = _RIG.left.fx_px * radius_m / ball_left_cam[2]
+        cv2.circle(m, (round(u * 16), round(v * 16)), round(r_px * 16), 1, -1, cv2.LINE_8, shift=4)
+        if occluder_x_m is not None:
+            edge = _project([occluder_x_m, ball_left_cam[1], occluder_z_m], right)[0]
+            if hide_right_of:
+                m[:, max(0, int(math.ceil(edge))):] = 0
+            else:
+                m[:, :max(0, int(math.ceil(edge)))] = 0
+        masks.append(m)
+    return masks
+
+
+def _z_errors(masks, z_true):
+    rect = _RIG.rectification()
+    blobs = [find_blobs(m)[0] for m in masks]
+    rl = st.rectify_blob(blobs[0], _RIG.left, rect["R1"], rect["P1"])
+    rr = st.rectify_blob(blobs[1], _RIG.right, rect["R2"], rect["P2"])
+    fixed = st.stereo_fix(rl, rr, rect["P1"], rect["P2"])
+    raw = st.stereo_fix(rl, rr, rect["P1"], rect["P2"], min_diff_px=math.inf)
+    return abs(fixed.p_rect[2] - z_true), abs(raw.p_rect[2] - z_true), fixed.occlusion
+
+
+# ball 2 m away, 30 px wide, disparity 17 px; box edge 1.5 m away, 5 px off the ball centre
+@pytest.mark.parametrize("occluder_x_m, hide_right_of, side", [(0.0644, True, "right"), (0.0103, False, "left")])
+def test_occlusion_correction_on_drawn_discs(occluder_x_m, hide_right_of, side):
+    ball = np.array([0.05, 0.0, 2.0])
+    masks = _ball_masks(ball, 0.11, occluder_x_m, 1.5, hide_right_of)
+    widths = [find_blobs(m)[0].width_px for m in masks]
+    assert (widths[0] > widths[1]) == (side == "right")
+    fixed_err, raw_err, found = _z_errors(masks, ball[2])
+    assert found == side
+    assert raw_err > 0.1 and fixed_err < 0.5 * raw_err
+
+
+def test_occlusion_correction_at_the_image_border():
+    # far left in the view: the right camera sees the ball cut by its image's left border
+    ball = np.array([-1.108, 0.0, 2.2])
+    masks = _ball_masks(ball, 0.11)
+    assert find_blobs(masks[1])[0].x0 == 0 and find_blobs(masks[0])[0].x0 > 0
+    fixed_err, raw_err, found = _z_errors(masks, ball[2])
+    assert found == "left" and raw_err > 0.1 and fixed_err < 0.5 * raw_err
+
+
+def test_expected_diameter():
+    assert st.expected_diameter_px(2.0, 300.0, 0.11) == pytest.approx(2 * 300 * math.tan(math.asin(0.055)))
+    assert st.expected_diameter_px(0.1, 300.0, 0.11) == math.inf
