@@ -50,6 +50,7 @@ class VisionConfig:
     stereo_min_roundness: float = 45.0
     fisheye_min_roundness: float = 40.0
     ring_slots: int = 4
+    pan_latency_ms: float = 0.0  # command-to-motion latency of the pan board (measured on the robot)
 
 
 @dataclass(frozen=True, slots=True)

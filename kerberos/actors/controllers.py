@@ -110,9 +110,11 @@ class PanController(_BoardActor):
         status = await self._ask(self.board.set_target, steps, sps)
         if status is None:
             return []
+        rps = r.pan_rad_per_step()
         return [Out("pan_state", PanState(
-            t_ns=now_ns, angle_rad=r.pan_home_rad + status.position_steps * r.pan_rad_per_step(),
-            target_rad=r.pan_home_rad + status.target_steps * r.pan_rad_per_step(), moving=status.moving))]
+            t_ns=now_ns, angle_rad=r.pan_home_rad + status.position_steps * rps,
+            rate_radps=status.speed_sps * rps, target_rad=r.pan_home_rad + status.target_steps * rps,
+            commanded_rad=r.pan_home_rad + steps * rps, moving=status.moving))]
 
 
 class KickerController(_BoardActor):

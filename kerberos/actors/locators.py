@@ -49,7 +49,8 @@ class StereoLocator(Actor):
                                       min_area_px=c.vision.stereo_min_area_px,
                                       min_roundness=c.vision.stereo_min_roundness)
         self.pairer = StereoPairer(max_dt_ns=int(1.15e9 / c.sim.camera_rate_hz))
-        self.pan = PanTracker(c.robot.pan_home_rad, c.robot.pan_max_speed_radps)
+        self.pan = PanTracker(c.robot.pan_home_rad, c.robot.pan_max_speed_radps, c.robot.pan_accel_radps2,
+                              c.vision.pan_latency_ms / 1e3)
         self.reader = _RingReader(ctx.bus.robot)
 
     async def on_message(self, topic, msg, now_ns):
@@ -64,7 +65,8 @@ class StereoLocator(Actor):
         if vl is None or vr is None:
             self.stats.frames_torn += 1
             return []
-        obs = self.core.locate(vl.pixels, left.t_ns, vr.pixels, right.t_ns, self.pan.angle_at(left.t_ns), left.seq)
+        obs = self.core.locate(vl.pixels, left.t_ns, vr.pixels, right.t_ns, self.pan.angle_at(left.t_ns),
+                               self.pan.angle_at(right.t_ns), left.seq)
         if not (vl.valid() and vr.valid()):
             self.stats.frames_torn += 1  # overwritten while we read it: drop the result
             return []

@@ -348,11 +348,12 @@ class PanStatus(_Message):
     """PAN_STATUS: where the stepper is and where it is going."""
 
     TYPE: ClassVar[MsgType] = MsgType.PAN_STATUS
-    _ST: ClassVar[struct.Struct] = struct.Struct("<IhhB")
+    _ST: ClassVar[struct.Struct] = struct.Struct("<IhhhB")
     _FLAGS: ClassVar[tuple[str, ...]] = ("moving",)
     board_time_us: int
     position_steps: int
     target_steps: int
+    speed_sps: int  # signed step rate now: the host needs it to follow the head between reports
     moving: bool
 
 

@@ -62,6 +62,7 @@ class PanDevice(Protocol):
     def set_target_steps(self, steps: int, max_speed_sps: int, apply_at_ns: int) -> None: ...
     def position_steps(self) -> int: ...
     def target_steps(self) -> int: ...
+    def speed_sps(self) -> float: ...
 
 
 class KickerDevice(Protocol):
@@ -277,7 +278,7 @@ class PanBoard(SimBoard):
     def _status(self, now_ns: int) -> PanStatus:
         position, target = self.device.position_steps(), self.device.target_steps()
         return PanStatus(self.board_time_us(now_ns), _i16(position), _i16(target),
-                         position != target)
+                         _i16(self.device.speed_sps()), position != target)
 
 
 class KickerBoard(SimBoard):

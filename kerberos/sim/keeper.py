@@ -10,7 +10,7 @@ Drive: each motor follows its commanded wheel surface speed with at most
 a fast acceleration"). Faster wheel changes slip: the encoders count the wheel, not the
 body, so odometry drifts as the seed complains. A wall stops the body (the wheels may spin
 on). Pan: a stepper with a trapezoidal speed ramp. Kickers: two valves on one tank filled
-before the match (seed 2.3); every plate fired costs ``KICK_DROP_BAR``.
+before the match (seed 2.3.5); every plate fired costs ``KICK_DROP_BAR``.
 """
 
 from __future__ import annotations
@@ -21,11 +21,11 @@ from typing import Callable
 
 from kerberos.sim.physics import BoxObstacle, kick_power_from_pressure
 from kerberos.world.field import FieldConfig
+from kerberos.world import stepper
 from kerberos.world.robot import RobotConfig
 
 MOTOR_ACCEL_MPS2 = 5.0
 TRACTION_ACCEL_MPS2 = 3.2
-PAN_ACCEL_SPS2 = 6000.0  # reaches the 800 steps/s top speed in ~0.13 s
 TANK_START_BAR = 8.0
 KICK_DROP_BAR = 0.35  # per plate fired
 KICK_MIN_BAR = 3.0  # below this the valves are not opened
@@ -173,20 +173,13 @@ class SimKeeper:
     def pan_rate_radps(self) -> float:
         return self._pan_speed * self.robot.pan_rad_per_step()
 
+    def speed_sps(self) -> float:
+        return self._pan_speed
+
     def _pan(self, dt: float) -> None:
-        d = self._pan_target - self._pan_pos
-        if abs(d) < 1e-9 and self._pan_speed == 0.0:
-            return
-        s, a = self._pan_speed, PAN_ACCEL_SPS2
-        if s * d > 0 and s * s / (2 * a) >= abs(d):
-            s -= math.copysign(min(abs(s), a * dt), s)  # braking ramp
-        else:
-            s += math.copysign(a * dt, d)
-            s = min(self._pan_max_sps, max(-self._pan_max_sps, s))
-        pos = self._pan_pos + s * dt
-        if (self._pan_target - pos) * d <= 0 or (abs(d) < 0.5 and abs(s) < a * dt * 2):
-            pos, s = float(self._pan_target), 0.0  # arrived (or would pass the target)
-        self._pan_pos, self._pan_speed = pos, s
+        accel = self.robot.pan_accel_radps2 / self.robot.pan_rad_per_step()
+        self._pan_pos, self._pan_speed = stepper.advance(self._pan_pos, self._pan_speed, float(self._pan_target),
+                                                         dt, self._pan_max_sps, accel)
 
     # --- kicker board -------------------------------------------------------------------
 

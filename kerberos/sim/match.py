@@ -96,6 +96,7 @@ class Match:
         self.endpoint = c.bus.listen[0] if c.bus.listen else launch.free_tcp_endpoint()
         self.stack_cfg = dataclasses.replace(
             c, devices=dataclasses.replace(c.devices, **ports),
+            vision=dataclasses.replace(c.vision, pan_latency_ms=c.sim.latency_ms if self.lockstep else 0.0),
             bus=dataclasses.replace(c.bus, listen=(), connect=(self.endpoint,)))
 
     async def _start_stack(self, bus: Bus) -> None:

@@ -55,7 +55,7 @@ MAX_SUBSTEP_S = 0.002
 MAX_MOVE_PER_SUBSTEP_M = 0.01  # well under post radius + ball radius: no tunnelling
 KICK_MIN_SPEED_MPS = 3.0  # power 0 (tank nearly empty)
 KICK_MAX_SPEED_MPS = 5.0  # power 1 (full tank)
-KICK_PLATE_TOP_M = 0.20  # the kickers sit in the lowest layer (seed 2.1)
+KICK_PLATE_TOP_M = 0.20  # the kickers sit in the lowest layer (seed 2.3.1)
 _GROUND_EPS_M = 1e-4
 
 

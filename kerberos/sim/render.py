@@ -60,7 +60,7 @@ class _View:
         self.height, self.width = model.height_px, model.width_px
         rays = model.pixel_rays().reshape(-1, 3)
         valid = np.isfinite(rays).all(axis=1)
-        self.full = np.where(valid, 0, 0xFF000000).astype(np.uint32)  # black outside the lens
+        self.full = np.full(len(rays), 0xFF000000, np.uint32)  # packed black: outside the lens, body
         active = valid.copy()
         if own_body is not None:
             active &= ~self._paint_own_body(rays, valid, *own_body)

@@ -62,15 +62,6 @@ class Rect:
     hi: tuple[float, float]
     bgr: tuple[int, int, int]
 
-    def corners(self) -> np.ndarray:
-        """The 4 corners, shape (4, 3), metres."""
-        a, b = [k for k in range(3) if k != self.axis]
-        out = np.zeros((4, 3))
-        out[:, self.axis] = self.coord_m
-        out[:, a] = [self.lo[0], self.hi[0], self.hi[0], self.lo[0]]
-        out[:, b] = [self.lo[1], self.lo[1], self.hi[1], self.hi[1]]
-        return out
-
     def shaded_bgr(self, camera_side: float) -> tuple[int, int, int]:
         """Colour of the face seen from the side of the plane where ``camera_side`` (sign) is."""
         normal = np.zeros(3)

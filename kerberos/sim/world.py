@@ -32,6 +32,8 @@ class Truth:
     ball_xyz_m: tuple[float, float, float]
     keeper_pose: tuple[float, float, float]
     ball_in_play: bool
+    pan_rad: float = 0.0
+    pan_rate_radps: float = 0.0
 
 
 class SimWorld:
@@ -109,7 +111,8 @@ class SimWorld:
 
     def truth(self) -> Truth:
         b = self.ball
-        return Truth(self.t_ns, (b.x_m, b.y_m, b.z_m), self.keeper.pose(), self.in_play)
+        k = self.keeper
+        return Truth(self.t_ns, (b.x_m, b.y_m, b.z_m), k.pose(), self.in_play, k.pan_rad(), k.pan_rate_radps())
 
 
 def ball_in_robot_frame(truth: Truth) -> np.ndarray:

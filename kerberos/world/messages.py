@@ -123,11 +123,17 @@ class Odometry:
 
 @dataclass(frozen=True, slots=True)
 class PanState:
-    """Stereo head pan angle reported by the pan board."""
+    """Stereo head pan as the pan board reported it, and the target last commanded.
+
+    ``target_rad`` is what the board is moving to now; ``commanded_rad`` what the
+    controller just sent, which the board may take up only after the actuation latency.
+    """
 
     t_ns: int = TIME()
     angle_rad: float = ANGLE()
+    rate_radps: float = rng(-100.0, 100.0)
     target_rad: float = ANGLE()
+    commanded_rad: float = ANGLE()
     moving: bool = flag()
 
 

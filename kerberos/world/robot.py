@@ -35,21 +35,22 @@ class RobotConfig:
     kicker_reach_m: float = 0.08
     kicker_zone_m: float = 0.25  # how far in front of the side the ball can be hit
     # stereo head
-    head_height_m: float = 0.62
-    head_tilt_rad: float = math.radians(-12.0)  # negative looks down
+    head_height_m: float = 0.78  # high enough that the head never sees the keeper's own top
+    head_tilt_rad: float = math.radians(-16.0)  # negative looks down: sees the floor from ~1 m
     head_offset_x_m: float = 0.0
     pan_home_rad: float = -math.pi / 2.0
     pan_min_rad: float = -math.pi / 2.0 - math.radians(100.0)
     pan_max_rad: float = -math.pi / 2.0 + math.radians(100.0)
     pan_steps_per_rev: int = 800  # half-stepping 1.8 degree stepper
     pan_max_speed_radps: float = math.radians(360.0)
+    pan_accel_radps2: float = math.radians(2700.0)  # 6000 steps/s^2: top speed in 0.13 s
     stereo_baseline_m: float = 0.12
     stereo_width_px: int = 320
     stereo_height_px: int = 240
     stereo_hfov_deg: float = 60.0
     stereo_dist: tuple[float, float, float, float, float] = (-0.12, 0.03, 0.0005, -0.0004, 0.0)
     # fisheye
-    fisheye_height_m: float = 0.80
+    fisheye_height_m: float = 1.00  # hangs from a mast above the head
     fisheye_size_px: int = 400
     fisheye_fov_deg: float = 190.0
     fisheye_dist: tuple[float, float, float, float] = (0.02, -0.004, 0.0008, -0.0001)

@@ -23,7 +23,7 @@ def test_sensor_inbox_keeps_newest_command_inbox_keeps_order():
         inbox = Inbox()
         sensor, cmd = keys.TOPICS["pan_state"], keys.TOPICS["cmd_drive"]
         for i in range(sensor.depth + 3):
-            inbox.push(sensor, "k", PanState(t_ns=i, angle_rad=0.0, target_rad=0.0, moving=False))
+            inbox.push(sensor, "k", PanState(t_ns=i, angle_rad=0.0, rate_radps=0.0, target_rad=0.0, commanded_rad=0.0, moving=False))
         for i in range(cmd.depth + 2):
             inbox.push(cmd, "c", DriveCommand(t_ns=i, target_x_m=0, target_y_m=0, target_theta_rad=0,
                                               mode="stop", max_speed_mps=0))
@@ -66,7 +66,7 @@ async def test_publishing_the_wrong_type_is_our_bug():
     a_cfg, _ = _pair()
     async with Bus(a_cfg) as a:
         with pytest.raises(TypeError):
-            a.publish("cmd_pan", PanState(t_ns=1, angle_rad=0, target_rad=0, moving=True))
+            a.publish("cmd_pan", PanState(t_ns=1, angle_rad=0, rate_radps=0, target_rad=0, commanded_rad=0, moving=True))
 
 
 def test_endpoint_syntax_is_checked():

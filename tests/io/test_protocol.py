@@ -37,13 +37,13 @@ EXAMPLES = [
     p.SetWheelSpeeds(-32768, 32767), p.SetWheelSpeeds(1500, -1499),
     p.WheelStatus(0xFFFF_FFFF, -2**31, 2**31 - 1, -1800, 1799, True),
     p.WheelStatus(12, 3, -4, 0, 5, False),
-    p.SetPanTarget(-222, 800), p.PanStatus(99, -100, 222, True), p.PanStatus(0, 5, 5, False),
+    p.SetPanTarget(-222, 800), p.PanStatus(99, -100, 222, -350, True), p.PanStatus(0, 5, 5, 0, False),
     p.Fire(p.FIRE_LEFT | p.FIRE_RIGHT, 1000), p.KickerStatus(1, 650, 3, True, False),
     p.KickerStatus(2, 0, 65535, False, True),
 ]
 PAYLOAD_LEN = {  # the byte tables of docs/protocol.md
     p.Ping: 0, p.GetStatus: 0, p.Nak: 2, p.SetWheelSpeeds: 4, p.WheelStatus: 17,
-    p.SetPanTarget: 4, p.PanStatus: 9, p.Fire: 3, p.KickerStatus: 9,
+    p.SetPanTarget: 4, p.PanStatus: 11, p.Fire: 3, p.KickerStatus: 9,
 }
 
 
@@ -141,7 +141,7 @@ def test_corrupted_frame_dropped_following_frame_kept():
 
 
 def test_fake_header_does_not_hold_back_a_good_frame():
-    good = p.Frame(9, p.MsgType.PAN_STATUS, p.PanStatus(1, 2, 3, True).encode())
+    good = p.Frame(9, p.MsgType.PAN_STATUS, p.PanStatus(1, 2, 3, 40, True).encode())
     parser = p.FrameParser()
     # LEN 30 claims more bytes than follow: waiting for them would stall the good frame
     assert parser.feed(p.SYNC + b"\x1e\x00" + wire(good)) == [good]

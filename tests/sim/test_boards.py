@@ -49,13 +49,16 @@ class RefWheels:
 
 class RefPan:
     def __init__(self) -> None:
-        self.position, self.target, self.speed_sps = 0, 0, 1
+        self.position, self.target, self.max_sps = 0, 0, 1
 
     def set_target_steps(self, steps, max_speed_sps, apply_at_ns):
-        self.target, self.speed_sps = steps, max_speed_sps
+        self.target, self.max_sps = steps, max_speed_sps
+
+    def speed_sps(self):
+        return 0 if self.position == self.target else self.max_sps * (1 if self.target > self.position else -1)
 
     def step(self, dt_s: float) -> None:
-        move = max(1, round(self.speed_sps * dt_s))
+        move = max(1, round(self.max_sps * dt_s))
         self.position += max(-move, min(move, self.target - self.position))
 
     def position_steps(self):
@@ -201,7 +204,7 @@ async def test_pan_moves_to_target_and_rejects_zero_speed(rig):
     assert (status.target_steps, status.position_steps, status.moving) == (-40, 0, True)
     for _ in range(200):
         pan.step(0.001)
-    assert await host.ask(2, p.GetStatus()) == p.PanStatus(status.board_time_us, -40, -40, False)
+    assert await host.ask(2, p.GetStatus()) == p.PanStatus(status.board_time_us, -40, -40, 0, False)
     assert await host.ask(3, p.SetPanTarget(10, 0)) == p.Nak(p.MsgType.SET_PAN_TARGET,
                                                                p.NakReason.BAD_VALUE)
 

@@ -20,6 +20,7 @@ ROBOT = RobotConfig()
 KEEPER = (-4.1, 0.3, math.pi / 2)  # on its base line, right side to the field
 HOME = ROBOT.pan_home_rad
 STILL = (0.0, 0.0, 0.0)
+NO_BALL = (0.0, 0.0, -5.0)  # under the floor, which hides it
 
 
 @pytest.fixture(scope="module")
@@ -69,7 +70,7 @@ def centroid(mask: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("cam", ["left", "right", "fisheye"])
 def test_ball_appears_where_the_camera_model_projects_it(renderer, cam):
-    ball = (-2.6, -0.4, FIELD.ball_radius_m)
+    ball = (-2.6, -0.4, FIELD.ball_radius_m) if cam == "fisheye" else (-1.0, 0.1, FIELD.ball_radius_m)
     scene = Scene(ball, STILL, KEEPER)
     img = fisheye(renderer, scene) if cam == "fisheye" else stereo(renderer, scene, cam)
     mask = orange(img)
@@ -101,7 +102,7 @@ def test_ball_behind_the_camera_is_not_drawn(renderer):
 
 
 def test_stereo_view_of_the_field_is_mostly_green(renderer):
-    img = stereo(renderer, Scene((0.0, 3.0, 5.0), STILL, KEEPER)).astype(int)
+    img = stereo(renderer, Scene(NO_BALL, STILL, KEEPER)).astype(int)
     lower = img[img.shape[0] // 2:]
     green = (lower[..., 1] > 100) & (lower[..., 1] - lower[..., 2] > 50) & (lower[..., 1] - lower[..., 0] > 50)
     assert green.mean() > 0.85
@@ -168,11 +169,15 @@ def test_fast_ball_is_blurred_along_its_motion(clean):
     ball = (-2.6, 0.3, FIELD.ball_radius_m)
     still = orange(stereo(clean, Scene(ball, STILL, KEEPER)))
     moving = stereo(clean, Scene(ball, (0.0, 12.0, 0.0), KEEPER))  # sideways across the image
-    streak = orange(moving) | (np.abs(moving.astype(int) - stereo(clean, Scene((0, 3, 9), STILL, KEEPER))).sum(2) > 40)
-    width = lambda m: np.ptp(np.nonzero(m)[1])  # noqa: E731
-    height = lambda m: np.ptp(np.nonzero(m)[0])  # noqa: E731
-    assert width(streak) > width(still) + 6
-    assert abs(height(streak) - height(still)) <= 3
+    empty = stereo(clean, Scene(NO_BALL, STILL, KEEPER))
+    streak = np.abs(moving.astype(int) - empty).sum(axis=2) > 40  # wherever the ball left a trace
+
+    def extent(mask, axis):
+        return np.ptp(np.nonzero(mask)[axis])
+
+    assert extent(streak, 1) > extent(still, 1) + 6
+    assert abs(extent(streak, 0) - extent(still, 0)) <= 3
+    assert orange(moving).sum() < still.sum()  # smeared: fewer pixels keep the full ball colour
 
 
 def test_fast_field_cast_matches_brute_force():

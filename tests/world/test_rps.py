@@ -133,7 +133,7 @@ def test_heading_interpolates_across_the_wrap():
 
 def test_world_state_carries_track_self_and_pan():
     rps = make_rps()
-    rps.on_pan(PanState(t_ns=T0, angle_rad=-1.2, target_rad=-1.2, moving=False))
+    rps.on_pan(PanState(t_ns=T0, angle_rad=-1.2, rate_radps=0.0, target_rad=-1.2, commanded_rad=-1.2, moving=False))
     for i in range(6):
         t_ns = T0 + i * 33 * MS
         ws = rps.on_ball(obs("stereo", t_ns, -1.0 - 2.0 * i * 0.033, 0.5 + 1.0 * i * 0.033, seq=i),

@@ -39,7 +39,8 @@ class StereoBallLocator:
     def __init__(self, robot: RobotConfig, field: FieldConfig, table: ColorTable, *,
                  min_area_px: int = 6, min_roundness: float = 45.0, sigma_disp_px: float = 0.5,
                  frame_period_ns: int = st.FRAME_PERIOD_NS, min_occlusion_px: float = 2.0,
-                 max_row_diff_px: float = 3.0, size_ratio: tuple[float, float] = (0.4, 2.5)) -> None:
+                 size_ratio: tuple[float, float] = (0.4, 2.5),
+                 max_ray_gap_m: float = 0.03, max_ray_gap_rel: float = 0.03) -> None:
         self.robot, self.field = robot, field
         self.rig = robot.stereo_rig()
         rect = self.rig.rectification()
@@ -51,8 +52,11 @@ class StereoBallLocator:
         self.min_area_px, self.min_roundness = min_area_px, min_roundness
         self.sigma_disp_px, self.min_occlusion_px = sigma_disp_px, min_occlusion_px
         self.max_gap_ns = 2 * frame_period_ns
-        self.max_row_diff_px, self.size_ratio = max_row_diff_px, size_ratio
-        self._prev_right: tuple[int, float, float] | None = None
+        self.size_ratio = size_ratio
+        self._prev_right: tuple[int, np.ndarray, np.ndarray] | None = None
+        self._Pinv1, self._Pinv2 = np.linalg.inv(self._P1[:, :3]), np.linalg.inv(self._P2[:, :3])
+        self._T_head_left, self._T_head_right = self.rig.T_head_left(), self.rig.T_head_right()
+        self.max_gap_m, self.max_gap_rel = max_ray_gap_m, max_ray_gap_rel
 
     def ball_blob(self, bgr: np.ndarray) -> Blob | None:
         """Colour filter, red improvement, blobs, best ball blob of one raw image (H, W, 3)."""
@@ -60,42 +64,92 @@ class StereoBallLocator:
         return best_ball_blob(find_blobs(mask, self.min_area_px), self.min_area_px, self.min_roundness)
 
     def locate(self, left: np.ndarray, left_t_ns: int, right: np.ndarray, right_t_ns: int,
-               pan_rad: float, seq: int) -> BallObservation:
-        """Ball from one stereo pair (raw BGR uint8 images); ``t_ns`` of the result is the left capture."""
+               pan_left_rad: float, pan_right_rad: float, seq: int) -> BallObservation:
+        """Ball from one stereo pair (raw BGR uint8 images); ``t_ns`` of the result is the left capture.
+
+        The two cameras are not synchronised and the head may pan between their captures,
+        so each blob becomes a ray in the robot frame with the pan angle of its own
+        capture; the right ray is moved to the left capture time along the right camera's
+        last two rays (seed 4.3.2, "synchronization"), then the rays are intersected.
+        """
         blob_l, blob_r = self.ball_blob(left), self.ball_blob(right)
         prev = self._prev_right
         self._prev_right = None
-        if blob_r is not None:
-            rr = st.rectify_blob(blob_r, self.rig.right, self._R2, self._P2)
-            self._prev_right = (right_t_ns, rr.u_px, rr.v_px)
-        if blob_l is None or blob_r is None:
+        if blob_r is None or blob_l is None:
             return _not_seen("stereo", left_t_ns, seq)
-        u, v = st.interpolate_to(left_t_ns, prev, self._prev_right, self.max_gap_ns)
-        rr = rr.shifted(u - rr.u_px, v - rr.v_px)
-        rl = st.rectify_blob(blob_l, self.rig.left, self._R1, self._P1)
-        # the same ball lies on the same rectified row; a different blob usually does not
-        if abs(rl.v_px - rr.v_px) > max(self.max_row_diff_px, 0.25 * blob_l.height_px):
+        if _cut_by_border(blob_l, left.shape) or _cut_by_border(blob_r, right.shape):
+            # a ball cut by the image border has no trustworthy centre of mass; the seed's
+            # correction (eq. 10) models occlusion by objects, and the fisheye sees it anyway
             return _not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
-        fix = st.stereo_fix(rl, rr, self._P1, self._P2, self.min_occlusion_px)
-        return self._observation(fix, blob_l, rl, left_t_ns, pan_rad, seq)
-
-    def _observation(self, fix: st.StereoFix, blob_l: Blob, rl: st.RectifiedBlob, t_ns: int,
-                     pan_rad: float, seq: int) -> BallObservation:
-        if not np.all(np.isfinite(fix.p_rect)):
-            return _not_seen("stereo", t_ns, seq, area_px=blob_l.area_px)
-        p_head = st.head_point_from_rectified(fix.p_rect, self.rig)
-        dist = float(np.linalg.norm(p_head))
-        # a blob far too big or too small for the distance it triangulates to is not the ball
+        rl = st.rectify_blob(blob_l, self.rig.left, self._R1, self._P1)
+        rr = st.rectify_blob(blob_r, self.rig.right, self._R2, self._P2)
+        side = st.occlusion_side(rl, rr, self.min_occlusion_px)
+        u_right = st.corrected_right_u(rl, rr, side)
+        ray_r = self._ray(u_right, rr.v_px, self._Pinv2, self._R2, self._T_head_right, pan_right_rad)
+        self._prev_right = (right_t_ns, *ray_r)
+        o_r, d_r = _interpolate_ray(left_t_ns, prev, self._prev_right, self.max_gap_ns)
+        o_l, d_l = self._ray(rl.u_px, rl.v_px, self._Pinv1, self._R1, self._T_head_left, pan_left_rad)
+        p, gap = _closest_point(o_l, d_l, o_r, d_r)
+        if p is None:
+            return _not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
+        head = self.robot.T_robot_head(pan_left_rad)[:3, 3]
+        dist = float(np.linalg.norm(p - head))
+        # the same ball gives rays that meet; a blob far too big or small for its distance is not the ball
         seen_px = max(rl.width_px, blob_l.height_px)
         expected_px = st.expected_diameter_px(dist, self.f_px, self.field.ball_radius_m)
         lo, hi = self.size_ratio
-        if dist > self.max_range_m or not lo * expected_px <= seen_px <= hi * expected_px:
-            return _not_seen("stereo", t_ns, seq, area_px=blob_l.area_px)
-        x, y, z = (float(c) for c in g.apply(self.robot.T_robot_head(pan_rad), p_head))
-        sigma = st.disparity_sigma_m(float(fix.p_rect[2]), self.f_px, self.baseline_m, self.sigma_disp_px)
-        return BallObservation(source="stereo", frame_seq=seq, t_ns=t_ns, seen=True, x_m=x, y_m=y, z_m=z,
+        if (dist > self.max_range_m or gap > self.max_gap_m + self.max_gap_rel * dist
+                or not lo * expected_px <= seen_px <= hi * expected_px):
+            return _not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
+        x, y, z = (float(c) for c in p)
+        depth = float(d_l @ (p - o_l))  # along the left ray: what the disparity measures
+        sigma = st.disparity_sigma_m(depth, self.f_px, self.baseline_m, self.sigma_disp_px)
+        return BallObservation(source="stereo", frame_seq=seq, t_ns=left_t_ns, seen=True, x_m=x, y_m=y, z_m=z,
                                distance_m=dist, bearing_rad=math.atan2(y, x), sigma_m=sigma,
-                               blob_area_px=blob_l.area_px, disparity_px=fix.disparity_px)
+                               blob_area_px=blob_l.area_px,
+                               disparity_px=self.f_px * self.baseline_m / (depth * float(d_l @ self._axis(pan_left_rad))))
+
+    def _axis(self, pan_rad: float) -> np.ndarray:
+        """The left camera's optical axis in the robot frame."""
+        return (self.robot.T_robot_head(pan_rad) @ self._T_head_left)[:3, 2]
+
+    def _ray(self, u: float, v: float, P_inv: np.ndarray, R: np.ndarray, T_head_cam: np.ndarray,
+             pan_rad: float) -> tuple[np.ndarray, np.ndarray]:
+        """Rectified pixel -> (origin, unit direction) in the robot frame at that pan angle."""
+        d_cam = R.T @ (P_inv @ np.array([u, v, 1.0]))
+        T = self.robot.T_robot_head(pan_rad) @ T_head_cam
+        d = T[:3, :3] @ d_cam
+        return T[:3, 3], d / np.linalg.norm(d)
+
+
+def _cut_by_border(blob: Blob, shape: tuple[int, ...]) -> bool:
+    h, w = shape[:2]
+    return blob.x0 <= 0 or blob.y0 <= 0 or blob.x1 >= w - 1 or blob.y1 >= h - 1
+
+
+def _interpolate_ray(t_target_ns: int, prev, cur, max_gap_ns: int) -> tuple[np.ndarray, np.ndarray]:
+    """The right camera's ray moved linearly to ``t_target_ns`` (at most one frame interval)."""
+    t1, o1, d1 = cur
+    if prev is None or not 0 < t1 - prev[0] <= max_gap_ns:
+        return o1, d1
+    t0, o0, d0 = prev
+    a = max(-1.0, min(1.0, (t_target_ns - t1) / (t1 - t0)))
+    d = d1 + a * (d1 - d0)
+    return o1 + a * (o1 - o0), d / np.linalg.norm(d)
+
+
+def _closest_point(o1: np.ndarray, d1: np.ndarray, o2: np.ndarray, d2: np.ndarray):
+    """Midpoint of the shortest segment between two rays, and its length; (None, inf) if they diverge."""
+    w = o1 - o2
+    b, d, e = float(d1 @ d2), float(d1 @ w), float(d2 @ w)
+    den = 1.0 - b * b
+    if den < 1e-12:
+        return None, math.inf
+    s1, s2 = (b * e - d) / den, (e - b * d) / den
+    if s1 <= 0 or s2 <= 0:
+        return None, math.inf
+    p1, p2 = o1 + s1 * d1, o2 + s2 * d2
+    return (p1 + p2) / 2.0, float(np.linalg.norm(p1 - p2))
 
 
 class FisheyeBallLocator:
