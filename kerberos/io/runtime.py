@@ -80,40 +80,35 @@ async def run_actor(actor: Actor, ctx: ActorContext, ready: asyncio.Event | None
 
 
 async def _serve(actor: Actor, ctx: ActorContext, inbox: Inbox, ready: asyncio.Event | None) -> None:
-    await actor.start(ctx)
-
     def emit(outs: list[Out]) -> None:
         for o in outs:
             if o.topic not in actor.produces:
                 raise RuntimeError(f"{actor.name} published undeclared topic {o.topic!r}")
             ctx.bus.publish(o.topic, o.msg, **o.parts)
 
-    tasks = [asyncio.create_task(_health_loop(actor, ctx, inbox), name=f"{actor.name}-health"),
-             asyncio.create_task(actor.run_source(ctx, emit), name=f"{actor.name}-source")]
     lockstep = getattr(ctx.clock, "lockstep", False)
-    if actor.tick_period_s and (actor.tick_in_lockstep or not lockstep):
-        tasks.append(asyncio.create_task(_tick_loop(actor, ctx, emit), name=f"{actor.name}-tick"))
-    if ready is not None:
-        ready.set()
     try:
-        while True:
-            done = [t for t in tasks if t.done() and not t.cancelled() and t.exception()]
-            if done:
-                raise done[0].exception()
-            getter = asyncio.ensure_future(inbox.get())
-            await asyncio.wait([getter, *tasks], return_when=asyncio.FIRST_COMPLETED)
-            if not getter.done():
-                getter.cancel()
-                continue
-            topic, _key, msg = getter.result()
-            actor.stats.handled += 1
-            emit(await actor.on_message(topic, msg, ctx.clock.now_ns()))
+        await actor.start(ctx)
+        # structured: the actor's tasks live and die together; a failure in one cancels
+        # the others and reaches the supervisor
+        async with asyncio.TaskGroup() as tg:
+            tg.create_task(_health_loop(actor, ctx, inbox), name=f"{actor.name}-health")
+            tg.create_task(actor.run_source(ctx, emit), name=f"{actor.name}-source")
+            if actor.tick_period_s and (actor.tick_in_lockstep or not lockstep):
+                tg.create_task(_tick_loop(actor, ctx, emit), name=f"{actor.name}-tick")
+            tg.create_task(_message_loop(actor, ctx, inbox, emit), name=f"{actor.name}-messages")
+            if ready is not None:
+                ready.set()
     finally:
-        for t in tasks:
-            t.cancel()
-        await asyncio.gather(*tasks, return_exceptions=True)
         await actor.stop()
         _publish_health(actor, ctx, inbox)
+
+
+async def _message_loop(actor: Actor, ctx: ActorContext, inbox: Inbox, emit) -> None:
+    while True:
+        topic, _key, msg = await inbox.get()
+        actor.stats.handled += 1
+        emit(await actor.on_message(topic, msg, ctx.clock.now_ns()))
 
 
 async def _tick_loop(actor: Actor, ctx: ActorContext, emit) -> None:

@@ -31,7 +31,6 @@ from kerberos.io.bus import Bus, Inbox
 from kerberos.io.clock import LockstepClock
 from kerberos.io.frames import FrameRing, ring_name
 from kerberos.io.protocol import MsgType
-from kerberos.io.runtime import follow_sim_clock
 from kerberos.sim.boards import KickerBoard, PanBoard, WheelBoard, open_pty_pair
 from kerberos.sim.keeper import SimKeeper
 from kerberos.sim.referee import ShotReferee, on_target
@@ -60,7 +59,8 @@ class Match:
         self._truth: dict[tuple[str, int], Truth] = {}
         self._decisions: dict[tuple[str, int], object] = {}  # (source, t_obs) -> Decision
         self._pending: dict[tuple[str, int], int] = {}  # realtime: answer -> exposure wall ns
-        self._latest = {"odometry": 0, "pan_state": 0}
+        self._states_seen = {"odometry": 0, "pan_state": 0}  # controllers' answers, counted
+        self._local_clock: LockstepClock | None = None
         self._changed = asyncio.Event()
 
     # --- set-up -----------------------------------------------------------------------
@@ -109,7 +109,9 @@ class Match:
         else:
             clock = launch.make_clock(self.stack_cfg)
             if isinstance(clock, LockstepClock):
-                follow_sim_clock(bus, clock)
+                # actors in this process share the simulator's clock: it is set directly,
+                # before each exposure, so no actor can see a frame before its time
+                self._local_clock = clock
             self.procs = []
             self.actor_tasks = await launch.run_actors_here(self.stack_cfg, names, bus, clock)
         await self._wait_healthy(names)
@@ -145,7 +147,7 @@ class Match:
                     self._realtime_latency((msg.obs_source, msg.t_ns))
                 self.result.situations[msg.situation] = self.result.situations.get(msg.situation, 0) + 1
             elif topic in ("odometry", "pan_state"):
-                self._latest[topic] = max(self._latest[topic], msg.t_ns)
+                self._states_seen[topic] += 1
             elif topic == "health":
                 self._seen_actors.add(msg.actor)
                 self._health[msg.actor] = msg
@@ -304,12 +306,15 @@ class Match:
         if cam == "left":
             self._last_left_ns = t
         counts = self._rx_counts()
+        states_before = dict(self._states_seen)
+        if self._local_clock is not None:
+            self._local_clock.advance(t)
         bus.publish("sim_clock", SimClock(t_ns=t))
         wall = time.monotonic_ns()
         bus.publish("exposure", Exposure(camera=cam, seq=seq, t_ns=t), camera=cam)
         if answer is not None:
             if self.lockstep:
-                await self._barrier(answer, t, wall, counts)
+                await self._barrier(answer, t, wall, counts, states_before)
             else:
                 self._pending[answer] = wall
         self._forget_old_truth(t)
@@ -320,7 +325,8 @@ class Match:
                 "pan": b["pan"].rx_counts[MsgType.SET_PAN_TARGET],
                 "kicker": b["kicker"].rx_counts[MsgType.FIRE]}
 
-    async def _barrier(self, answer, t: int, wall_ns: int, counts: dict[str, int]) -> None:
+    async def _barrier(self, answer, t: int, wall_ns: int, counts: dict[str, int],
+                       states_before: dict[str, int]) -> None:
         """Lockstep: wait until the stack answered this frame and its commands reached the boards."""
         timeout = self.cfg.sim.barrier_timeout_s
         if not await self._until(lambda: answer in self._decisions, timeout):
@@ -329,15 +335,20 @@ class Match:
             return
         decision = self._decisions.pop(answer)
         wheel, pan, kicker = self.boards["wheel"], self.boards["pan"], self.boards["kicker"]
-        ok = await wheel.wait_rx(MsgType.SET_WHEEL_SPEEDS, counts["wheel"], timeout)
-        if ok:
-            self.result.latencies_ms.append((wheel.last_rx_wall_ns - wall_ns) / 1e6)
-        ok &= await pan.wait_rx(MsgType.SET_PAN_TARGET, counts["pan"], timeout)
+        waits = [("wheel command", wheel.wait_rx(MsgType.SET_WHEEL_SPEEDS, counts["wheel"], timeout)),
+                 ("pan command", pan.wait_rx(MsgType.SET_PAN_TARGET, counts["pan"], timeout))]
         if decision.kick != "none":
-            ok &= await kicker.wait_rx(MsgType.FIRE, counts["kicker"], timeout)
-        ok &= await self._until(lambda: min(self._latest.values()) >= t, timeout)
-        if not ok:
-            self.result.lockstep_timeouts += 1
+            waits.append(("kick command", kicker.wait_rx(MsgType.FIRE, counts["kicker"], timeout)))
+        seen = dict(states_before)
+        waits.append(("odometry and pan state", self._until(
+            lambda: all(self._states_seen[k] > seen[k] for k in seen), timeout)))
+        for what, wait in waits:
+            if not await wait:
+                self.result.lockstep_timeouts += 1
+                log.warning("lockstep: no %s for the %s frame at t=%d within %.1fs (latest %s)",
+                            what, answer[0], t, timeout, self._states_seen)
+            elif what == "wheel command":
+                self.result.latencies_ms.append((wheel.last_rx_wall_ns - wall_ns) / 1e6)
 
     def _realtime_latency(self, answer) -> None:
         """Realtime: the wheel command of a decision is the first SET after its frame."""
