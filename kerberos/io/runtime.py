@@ -146,6 +146,8 @@ async def supervise(make: Callable[[], Actor], ctx: ActorContext, ready: asyncio
         except asyncio.CancelledError:
             raise
         except Exception:
+            if asyncio.current_task().cancelling():
+                raise  # shutting down: an error while stopping is not a crash to restart
             restarts += 1
             log.exception("actor %s crashed (restart %d in %.1fs)", actor.name, restarts, backoff)
             await asyncio.sleep(backoff)

@@ -47,6 +47,7 @@ T0_NS = 1_000_000_000  # lockstep time starts at 1 s (0 would look like "never")
 HEALTH_WAIT_S = 60.0
 CAMERAS = ("left", "right", "fisheye")
 PATH_SAMPLE_NS = 40_000_000
+AIRBORNE_M = 0.05  # ball centre this far above rolling height: in the air
 
 
 class Match:
@@ -97,7 +98,7 @@ class Match:
         self.stack_cfg = dataclasses.replace(
             c, devices=dataclasses.replace(c.devices, **ports),
             vision=dataclasses.replace(c.vision, pan_latency_ms=c.sim.latency_ms if self.lockstep else 0.0),
-            bus=dataclasses.replace(c.bus, listen=(), connect=(self.endpoint,)))
+            bus=dataclasses.replace(c.bus, listen=(), connect=(self.endpoint,), mode="client"))
 
     async def _start_stack(self, bus: Bus) -> None:
         names = list(self.cfg.launch.actors)
@@ -169,9 +170,11 @@ class Match:
             head = np.array([self.cfg.robot.head_offset_x_m, 0.0, self.cfg.robot.head_height_m])
             dist = float(np.linalg.norm(local - head))
             self.result.stereo_errors.append((dist, float(np.linalg.norm(seen - local))))
-        else:
+        else:  # the fisheye measures a ball on the floor; in the air only its bearing holds (seed 4.4.3)
             dist = float(np.hypot(local[0], local[1]))
-            self.result.fisheye_errors.append((dist, float(np.hypot(*(seen[:2] - local[:2])))))
+            err = float(np.hypot(*(seen[:2] - local[:2])))
+            airborne = truth.ball_xyz_m[2] > self.cfg.field.ball_radius_m + AIRBORNE_M
+            (self.result.fisheye_air_errors if airborne else self.result.fisheye_errors).append((dist, err))
 
     async def _until(self, cond, timeout_s: float) -> bool:
         deadline = time.monotonic() + timeout_s
@@ -192,7 +195,8 @@ class Match:
         t0 = T0_NS if self.lockstep else time.monotonic_ns()
         self._build_world(t0)
         self._open_devices()
-        bus = Bus(dataclasses.replace(self.cfg.bus, listen=(self.endpoint,)))
+        # the simulator's session routes: actor processes connect to it and reach each other through it
+        bus = Bus(dataclasses.replace(self.cfg.bus, listen=(self.endpoint,), mode="router"))
         self.procs = []
         try:
             if self.cfg.launch.processes:  # spawn before our session opens: never fork after

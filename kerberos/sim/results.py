@@ -36,7 +36,8 @@ class MatchResult:
     exposed: Counter = field(default_factory=Counter)
     processed: Counter = field(default_factory=Counter)
     stereo_errors: list = field(default_factory=list)  # (distance_m, error_m)
-    fisheye_errors: list = field(default_factory=list)
+    fisheye_errors: list = field(default_factory=list)  # ball on the floor
+    fisheye_air_errors: list = field(default_factory=list)  # ball in the air: the fisheye cannot range it
     latencies_ms: list = field(default_factory=list)
     lockstep_timeouts: int = 0
     situations: dict = field(default_factory=dict)
@@ -51,6 +52,7 @@ class MatchResult:
             "shots": len(self.shots), "saves": n["saved"], "goals": n["goal"], "off_target": n["off_target"],
             "save_rate": round(n["saved"] / faced, 4) if faced else None,
             "stereo": _error_stats(self.stereo_errors), "fisheye": _error_stats(self.fisheye_errors),
+            "fisheye_ball_in_air": _error_stats(self.fisheye_air_errors),
             "frames": {cam: {"exposed": self.exposed[cam], "processed": self.processed[cam],
                              "dropped": max(0, self.exposed[cam] - self.processed[cam])}
                        for cam in ("left", "right", "fisheye")},
@@ -95,10 +97,11 @@ def format_table(s: dict) -> str:
 
     rows = [("shots", s["shots"]), ("saves", s["saves"]), ("goals", s["goals"]),
             ("off target", s["off_target"]), ("save rate", "-" if s["save_rate"] is None else f"{s['save_rate']:.2f}")]
-    for cam in ("stereo", "fisheye"):
+    for cam, label in (("stereo", "stereo"), ("fisheye", "fisheye (ball on floor)"),
+                       ("fisheye_ball_in_air", "fisheye (ball in air)")):
         st = s[cam]
-        rows.append((f"{cam} error m p50/p95 (n={st['n']})", f"{m(st['error_m']['p50'])} / {m(st['error_m']['p95'])}"))
-        rows.append((f"{cam} error / distance p50/p95", f"{pct(st['relative']['p50'])} / {pct(st['relative']['p95'])}"))
+        rows.append((f"{label} error m p50/p95 (n={st['n']})", f"{m(st['error_m']['p50'])} / {m(st['error_m']['p95'])}"))
+        rows.append((f"{label} error / distance p50/p95", f"{pct(st['relative']['p50'])} / {pct(st['relative']['p95'])}"))
     for cam, f in s["frames"].items():
         rows.append((f"frames {cam} processed/dropped", f"{f['processed']} / {f['dropped']}"))
     lat = s["latency_ms"]
