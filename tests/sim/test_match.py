@@ -1,0 +1,76 @@
+"""Whole matches: the real stack over real zenoh sessions, shared memory and ptys."""
+
+import asyncio
+import json
+
+import cv2
+import pytest
+
+from kerberos import cli, config
+from kerberos.sim.match import Match
+from kerberos.sim.shots import load_scenario
+
+SCENARIO = {"shots": [
+    {"from_m": [-2.0, 0.8, 0.11], "velocity_mps": [-3.0, -0.6, 0.0]},
+    {"from_m": [-1.2, -1.0, 0.11], "velocity_mps": [-3.4, 0.35, 0.0]},
+    {"from_m": [-2.5, 0.0, 0.11], "velocity_mps": [-3.2, 0.2, 2.6]},
+]}
+
+
+def play(overrides, scenario=SCENARIO):
+    cfg = config.load(None, overrides)
+    return asyncio.run(Match(cfg, load_scenario(scenario, cfg.field)).run()).summary()
+
+
+def test_short_match_with_one_process_per_actor_saves_and_localises():
+    s = play({"launch.processes": True})
+    assert s["processes"] is True and s["shots"] == 3 and s["lockstep_timeouts"] == 0
+    assert s["saves"] >= 1
+    assert s["stereo"]["n"] > 10 and s["stereo"]["relative"]["p95"] <= 0.10
+    assert s["fisheye"]["n"] > 10 and s["fisheye"]["relative"]["p50"] <= 0.05
+    for cam in ("left", "right", "fisheye"):
+        assert s["frames"][cam]["processed"] > 50
+    assert s["latency_ms"]["p50"] > 0
+    assert set(s["health"]) == set(config.ACTORS)  # every actor process reported its counters
+    assert all(h["dropped_bad"] == 0 for h in s["health"].values())
+
+
+def test_lockstep_gives_the_same_match_twice_and_the_same_as_processes():
+    one = play({})
+    again = play({})
+    for key in ("per_shot", "stereo", "fisheye", "frames", "situations"):
+        assert one[key] == again[key], key
+    assert one["per_shot"] == play({"launch.processes": True})["per_shot"]
+
+
+def test_cli_replays_a_scenario_with_json_and_picture(tmp_path, capsys):
+    scenario = tmp_path / "shots.json"
+    scenario.write_text(json.dumps({"shots": SCENARIO["shots"][:1]}))
+    out, png = tmp_path / "out.json", tmp_path / "out.png"
+    assert cli.main(["sim", "--scenario", str(scenario), "--json", str(out), "--report", str(png), "--quiet"]) == 0
+    table = capsys.readouterr().out
+    assert "save rate" in table and "stereo error" in table and "latency" in table
+    doc = json.loads(out.read_text())
+    assert doc["shots"] == 1 and doc["per_shot"][0]["outcome"] in ("goal", "saved", "off_target")
+    assert doc["per_shot"][0]["from_m"] == SCENARIO["shots"][0]["from_m"]
+    img = cv2.imread(str(png))
+    assert img is not None and img.shape[0] > 300 and img.shape[1] > 600
+
+
+@pytest.mark.parametrize("text, words", [
+    ('{"shots": [{"from_m": [0, 0], "velocity_mps": [1, 0, 0]}]}', "from_m"),
+    ('{"shots": [{"from": [0, 0, 0.11], "velocity_mps": [1, 0, 0]}]}', "from"),
+    ('not json', "scenario"),
+])
+def test_cli_refuses_a_bad_scenario_with_a_clear_error(tmp_path, capsys, text, words):
+    scenario = tmp_path / "bad.json"
+    scenario.write_text(text)
+    assert cli.main(["sim", "--scenario", str(scenario), "--quiet"]) == 2
+    assert words in capsys.readouterr().err
+
+
+def test_cli_refuses_a_config_with_a_typo(tmp_path, capsys):
+    cfg = tmp_path / "k.toml"
+    cfg.write_text("[sim]\nshot = 3\n")
+    assert cli.main(["sim", "--config", str(cfg), "--quiet"]) == 2
+    assert "unknown config key 'sim.shot' (did you mean 'shots'?)" in capsys.readouterr().err
