@@ -130,11 +130,12 @@ def _watch(args) -> int:
 def _bench(args) -> int:
     if args.what == "frames":
         from kerberos.bench.frames import format_table, run
-    elif args.what == "vision":
-        from kerberos.bench.vision import format_table, run
+
+        print(format_table(run(n_frames=args.frames)))
     else:
-        from kerberos.bench.render import format_table, run
-    print(format_table(run(n_frames=args.frames)))
+        from kerberos.bench.pipeline import format_table, run
+
+        print(format_table(run(n_frames=args.frames, parts=(args.what,))))
     return 0
 
 

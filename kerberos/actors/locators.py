@@ -65,8 +65,9 @@ class StereoLocator(Actor):
         if vl is None or vr is None:
             self.stats.frames_torn += 1
             return []
+        rate = max(abs(self.pan.rate_at(left.t_ns)), abs(self.pan.rate_at(right.t_ns)))
         obs = self.core.locate(vl.pixels, left.t_ns, vr.pixels, right.t_ns, self.pan.angle_at(left.t_ns),
-                               self.pan.angle_at(right.t_ns), left.seq)
+                               self.pan.angle_at(right.t_ns), left.seq, rate)
         if not (vl.valid() and vr.valid()):
             self.stats.frames_torn += 1  # overwritten while we read it: drop the result
             return []

@@ -40,7 +40,8 @@ class StereoBallLocator:
                  min_area_px: int = 6, min_roundness: float = 45.0, sigma_disp_px: float = 0.5,
                  frame_period_ns: int = st.FRAME_PERIOD_NS, min_occlusion_px: float = 2.0,
                  size_ratio: tuple[float, float] = (0.4, 2.5),
-                 max_ray_gap_m: float = 0.03, max_ray_gap_rel: float = 0.03) -> None:
+                 max_ray_gap_m: float = 0.02, max_ray_gap_rel: float = 0.01,
+                 max_pan_rate_radps: float = 2.0, sync_free_ns: int = 5_000_000) -> None:
         self.robot, self.field = robot, field
         self.rig = robot.stereo_rig()
         rect = self.rig.rectification()
@@ -57,6 +58,7 @@ class StereoBallLocator:
         self._Pinv1, self._Pinv2 = np.linalg.inv(self._P1[:, :3]), np.linalg.inv(self._P2[:, :3])
         self._T_head_left, self._T_head_right = self.rig.T_head_left(), self.rig.T_head_right()
         self.max_gap_m, self.max_gap_rel = max_ray_gap_m, max_ray_gap_rel
+        self.max_pan_rate_radps, self.sync_free_ns = max_pan_rate_radps, sync_free_ns
 
     def ball_blob(self, bgr: np.ndarray) -> Blob | None:
         """Colour filter, red improvement, blobs, best ball blob of one raw image (H, W, 3)."""
@@ -64,13 +66,17 @@ class StereoBallLocator:
         return best_ball_blob(find_blobs(mask, self.min_area_px), self.min_area_px, self.min_roundness)
 
     def locate(self, left: np.ndarray, left_t_ns: int, right: np.ndarray, right_t_ns: int,
-               pan_left_rad: float, pan_right_rad: float, seq: int) -> BallObservation:
+               pan_left_rad: float, pan_right_rad: float, seq: int,
+               pan_rate_radps: float = 0.0) -> BallObservation:
         """Ball from one stereo pair (raw BGR uint8 images); ``t_ns`` of the result is the left capture.
 
         The two cameras are not synchronised and the head may pan between their captures,
         so each blob becomes a ray in the robot frame with the pan angle of its own
         capture; the right ray is moved to the left capture time along the right camera's
         last two rays (seed 4.3.2, "synchronization"), then the rays are intersected.
+        A pair taken while the head turns faster than ``max_pan_rate_radps`` is smeared
+        (seed 4.3.6) and a first sighting too far from the left capture cannot be
+        synchronised: both give no observation.
         """
         blob_l, blob_r = self.ball_blob(left), self.ball_blob(right)
         prev = self._prev_right
@@ -87,6 +93,11 @@ class StereoBallLocator:
         u_right = st.corrected_right_u(rl, rr, side)
         ray_r = self._ray(u_right, rr.v_px, self._Pinv2, self._R2, self._T_head_right, pan_right_rad)
         self._prev_right = (right_t_ns, *ray_r)
+        if abs(pan_rate_radps) > self.max_pan_rate_radps:
+            return _not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
+        synced = prev is not None and 0 < right_t_ns - prev[0] <= self.max_gap_ns
+        if not synced and abs(right_t_ns - left_t_ns) > self.sync_free_ns:
+            return _not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
         o_r, d_r = _interpolate_ray(left_t_ns, prev, self._prev_right, self.max_gap_ns)
         o_l, d_l = self._ray(rl.u_px, rl.v_px, self._Pinv1, self._R1, self._T_head_left, pan_left_rad)
         p, gap = _closest_point(o_l, d_l, o_r, d_r)

@@ -77,6 +77,13 @@ def test_stereo_uses_each_camera_s_own_pan_angle(robot, stereo):
     assert not naive.seen or _err(naive, p) > 5 * _err(good, p)
 
 
+def test_stereo_refuses_a_pair_taken_while_the_head_turns_fast(robot, stereo):
+    left, right = stereo_pair(robot, (0.4, -2.5, 0.11), robot.pan_home_rad)
+    pan = robot.pan_home_rad
+    assert stereo.locate(left, 0, right, 0, pan, pan, seq=1, pan_rate_radps=0.5).seen
+    assert not stereo.locate(left, 0, right, 0, pan, pan, seq=2, pan_rate_radps=5.0).seen
+
+
 def stereo_table(locator):
     from kerberos.world.vision.colors import ColorTable
     return ColorTable.from_hsv()
@@ -104,9 +111,10 @@ def test_stereo_synchronises_the_right_image_to_the_left_capture(robot, field, t
         a = synced.locate(left, round(t_left * 1e9), right, round(t_right * 1e9), pan, pan, seq=k)
         b = unsynced.locate(left, round(t_left * 1e9), right, round(t_right * 1e9), pan, pan, seq=k)
         unsynced._prev_right = None  # forget the motion: every frame as if the first
-    assert a.seen and b.seen and a.t_ns == round(t_left * 1e9)
-    assert _err(b, at(t_left)) > 0.15
-    assert _err(a, at(t_left)) < 0.03 * 2.5 and _err(a, at(t_left)) < 0.3 * _err(b, at(t_left))
+    assert a.seen and a.t_ns == round(t_left * 1e9)
+    assert _err(a, at(t_left)) < 0.03 * 2.5
+    # a first sighting 20 ms apart cannot be synchronised: refused rather than 0.2 m off
+    assert not b.seen
 
 
 @pytest.mark.parametrize("p", [(0.6, 0.0), (0.0, -1.5), (-2.0, 2.0), (3.0, -4.5), (0.3, 6.0)])
