@@ -70,7 +70,9 @@ class Match:
         c = self.cfg
         d = c.drive
         self.keeper = SimKeeper(c.robot, c.field, (d.start_x_m, d.start_y_m, d.start_theta_rad), t0_ns)
-        opp = tuple(RobotBox(float(self._rng.uniform(-2.0, 1.0)), float(self._rng.uniform(-2.0, 2.0)),
+        # opponents stand on the flanks of our half: in the cameras' view, out of most shooting lanes
+        opp = tuple(RobotBox(float(self._rng.uniform(-1.0, 2.0)),
+                             float(self._rng.choice((-1.0, 1.0)) * self._rng.uniform(1.0, 2.1)),
                              float(self._rng.uniform(-np.pi, np.pi)), marker=Color.MAGENTA)
                     for _ in range(c.sim.opponents))
         self.world = SimWorld(c.field, c.robot, self.keeper, t0_ns, int(c.sim.physics_dt_ms * 1e6), opp)

@@ -89,7 +89,8 @@ class StereoBallLocator:
             return _not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
         rl = st.rectify_blob(blob_l, self.rig.left, self._R1, self._P1)
         rr = st.rectify_blob(blob_r, self.rig.right, self._R2, self._P2)
-        side = st.occlusion_side(rl, rr, self.min_occlusion_px)
+        # widths within a pixel or two (or a fifth of the ball, for blur and noise) are no occlusion
+        side = st.occlusion_side(rl, rr, max(self.min_occlusion_px, 0.2 * min(rl.width_px, rr.width_px)))
         u_right = st.corrected_right_u(rl, rr, side)
         ray_r = self._ray(u_right, rr.v_px, self._Pinv2, self._R2, self._T_head_right, pan_right_rad)
         self._prev_right = (right_t_ns, *ray_r)
