@@ -73,6 +73,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _sim(args) -> int:
+    from kerberos.io.frames import FrameRingBusy
     from kerberos.sim.match import Match
     from kerberos.sim.results import draw_report, format_table
     from kerberos.sim.shots import load_scenario, seeded_shots
@@ -93,7 +94,12 @@ def _sim(args) -> int:
     if args.log_dir:
         args.log_dir.mkdir(parents=True, exist_ok=True)
     progress = None if args.quiet else _progress_bar
-    result = asyncio.run(Match(cfg, shots, progress, args.log_dir).run())
+    try:
+        result = asyncio.run(Match(cfg, shots, progress, args.log_dir).run())
+    except FrameRingBusy as exc:
+        print(f"kerberos: another match or stack runs as robot {cfg.bus.robot!r} on this host ({exc}); "
+              "stop it or choose another bus.robot", file=sys.stderr)
+        return 1
     if progress:
         print(file=sys.stderr)
     summary = result.summary()

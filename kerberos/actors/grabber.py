@@ -42,8 +42,10 @@ class Grabber(Actor):
 
     async def run_source(self, ctx, emit) -> None:
         backoff = REOPEN_BACKOFF_S
+        pending = None
         while True:
-            seq, slot, view = self.ring.begin_write()
+            # a slot begun for a frame the camera never delivered is reused for the next one
+            seq, slot, view = pending = pending or self.ring.begin_write()
             try:
                 t_ns = await self.device.read_into(view)
             except CameraLost as exc:
@@ -55,6 +57,7 @@ class Grabber(Actor):
                 continue
             backoff = REOPEN_BACKOFF_S
             self.ring.commit(seq, t_ns)
+            pending = None
             self.stats.handled += 1
             emit([Out("frame", FrameRef(camera=self.camera, seq=seq, slot=slot, t_ns=t_ns,
                                         width_px=self.ring.width, height_px=self.ring.height),

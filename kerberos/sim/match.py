@@ -103,19 +103,23 @@ class Match:
             bus=dataclasses.replace(c.bus, listen=(), connect=(self.endpoint,), mode="client"))
 
     async def _start_stack(self, bus: Bus) -> None:
+        """Actors in child processes (spawned before our session opens) or in this loop."""
         names = list(self.cfg.launch.actors)
-        if self.cfg.launch.processes:
+        self.procs, self.actor_tasks = [], []
+        if self.cfg.launch.processes:  # never fork after a zenoh session is open
             tmp = Path(tempfile.mkdtemp(prefix="kerberos-match-"))
             cfg_path = launch.write_child_config(self.stack_cfg, tmp / "config.json")
             self.procs = launch.spawn_actor_processes(names, cfg_path, self.log_dir)
-            self.actor_tasks = []
-        else:
+        bus.open()
+        for b in self.boards.values():
+            b.start()
+        self._watch(bus)
+        if not self.cfg.launch.processes:
             clock = launch.make_clock(self.stack_cfg)
             if isinstance(clock, LockstepClock):
                 # actors in this process share the simulator's clock: it is set directly,
                 # before each exposure, so no actor can see a frame before its time
                 self._local_clock = clock
-            self.procs = []
             self.actor_tasks = await launch.run_actors_here(self.stack_cfg, names, bus, clock)
         await self._wait_healthy(names)
 
@@ -199,16 +203,8 @@ class Match:
         self._open_devices()
         # the simulator's session routes: actor processes connect to it and reach each other through it
         bus = Bus(dataclasses.replace(self.cfg.bus, listen=(self.endpoint,), mode="router"))
-        self.procs = []
         try:
-            if self.cfg.launch.processes:  # spawn before our session opens: never fork after
-                await self._start_processes_first(bus)
-            else:
-                bus.open()
-                for b in self.boards.values():
-                    b.start()
-                self._watch(bus)
-                await self._start_stack(bus)
+            await self._start_stack(bus)
             wall0 = time.monotonic()
             await self._play(bus)
             self.result.wall_s = time.monotonic() - wall0
@@ -216,18 +212,6 @@ class Match:
         finally:
             await self._shutdown(bus)
         return self.result
-
-    async def _start_processes_first(self, bus: Bus) -> None:
-        names = list(self.cfg.launch.actors)
-        tmp = Path(tempfile.mkdtemp(prefix="kerberos-match-"))
-        cfg_path = launch.write_child_config(self.stack_cfg, tmp / "config.json")
-        self.procs = launch.spawn_actor_processes(names, cfg_path, self.log_dir)
-        self.actor_tasks = []
-        bus.open()
-        for b in self.boards.values():
-            b.start()
-        self._watch(bus)
-        await self._wait_healthy(names)
 
     async def _collect_health(self) -> None:
         await asyncio.sleep(min(1.5, self.cfg.launch.health_period_s * 1.5))

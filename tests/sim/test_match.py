@@ -2,6 +2,7 @@
 
 import asyncio
 import json
+import uuid
 
 import cv2
 import pytest
@@ -17,8 +18,13 @@ SCENARIO = {"shots": [
 ]}
 
 
+def robot_name() -> str:
+    """A robot name of its own, so that rings and keys never meet another match on this host."""
+    return f"test_{uuid.uuid4().hex[:8]}"
+
+
 def play(overrides, scenario=SCENARIO):
-    cfg = config.load(None, overrides)
+    cfg = config.load(None, {"bus.robot": robot_name(), **overrides})
     return asyncio.run(Match(cfg, load_scenario(scenario, cfg.field)).run()).summary()
 
 
@@ -47,7 +53,10 @@ def test_cli_replays_a_scenario_with_json_and_picture(tmp_path, capsys):
     scenario = tmp_path / "shots.json"
     scenario.write_text(json.dumps({"shots": SCENARIO["shots"][:1]}))
     out, png = tmp_path / "out.json", tmp_path / "out.png"
-    assert cli.main(["sim", "--scenario", str(scenario), "--json", str(out), "--report", str(png), "--quiet"]) == 0
+    cfg = tmp_path / "k.toml"
+    cfg.write_text(f'[bus]\nrobot = "{robot_name()}"\n')
+    assert cli.main(["sim", "--scenario", str(scenario), "--json", str(out), "--report", str(png), "--quiet",
+                     "--config", str(cfg)]) == 0
     table = capsys.readouterr().out
     assert "save rate" in table and "stereo error" in table and "latency" in table
     doc = json.loads(out.read_text())
