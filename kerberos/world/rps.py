@@ -17,7 +17,7 @@ from kerberos.world.field import FieldConfig
 from kerberos.world.geometry import wrap_angle
 from kerberos.world.messages import BallObservation, Odometry, PanState, WorldState
 from kerberos.world.robot import RobotConfig
-from kerberos.world.track import BallTrack, TrackConfig
+from kerberos.world.ball_track import BallTrack, TrackConfig
 
 _NS = 1_000_000_000
 _POS_LIMIT = 100.0  # WorldState position range

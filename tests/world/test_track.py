@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from kerberos.world import track as tr
-from kerberos.world.track import BallTrack, SlidingLinearModel, SlidingParabolicModel, TrackConfig
+from kerberos.world.ball_track import BallTrack, TrackConfig
+from kerberos.world.track import SlidingLinearModel, SlidingParabolicModel
 
 NS = 1_000_000_000
 T0_NS = 123 * NS  # tracks start at an arbitrary monotonic time
