@@ -211,6 +211,10 @@ class Bus:
 
         return deliver
 
+    def subscribe_raw(self, key_expr: str, on_sample) -> None:
+        """A raw zenoh subscription kept until close (for services such as the sim clock)."""
+        self._subs.append(self.session.declare_subscriber(key_expr, on_sample))
+
     def put_raw(self, key_expr: str, payload: bytes) -> None:
         """Publish raw bytes (tests and tools that inject traffic)."""
         self.session.put(key_expr, payload)

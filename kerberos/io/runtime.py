@@ -65,7 +65,7 @@ def follow_sim_clock(bus: Bus, clock: LockstepClock) -> None:
             bus.counters.dropped_bad += 1
             log.warning("bad sim clock payload: %s", exc)
 
-    bus._subs.append(bus.session.declare_subscriber(keys.key("sim_clock", bus.robot), on_sample))
+    bus.subscribe_raw(keys.key("sim_clock", bus.robot), on_sample)
 
 
 async def run_actor(actor: Actor, ctx: ActorContext, ready: asyncio.Event | None = None) -> None:

@@ -62,6 +62,7 @@ class Match:
         self._pending: dict[tuple[str, int], int] = {}  # realtime: answer -> exposure wall ns
         self._states_seen = {"odometry": 0, "pan_state": 0}  # controllers' answers, counted
         self._local_clock: LockstepClock | None = None
+        self._measuring: set[asyncio.Task] = set()
         self._changed = asyncio.Event()
 
     # --- set-up -----------------------------------------------------------------------
@@ -355,7 +356,9 @@ class Match:
             elif await wheel.wait_rx(MsgType.SET_WHEEL_SPEEDS, n, 1.0):
                 self.result.latencies_ms.append((wheel.last_rx_wall_ns - wall) / 1e6)
 
-        asyncio.get_running_loop().create_task(measure())
+        task = asyncio.get_running_loop().create_task(measure())
+        self._measuring.add(task)  # keep a reference until it is done
+        task.add_done_callback(self._measuring.discard)
 
     def _forget_old_truth(self, t: int) -> None:
         if len(self._truth) > 4096:

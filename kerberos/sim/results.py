@@ -148,4 +148,29 @@ def draw_report(result: MatchResult, field: FieldConfig, path: Path, px_per_m: i
     text = (f"shots {summ['shots']}  saves {summ['saves']}  goals {summ['goals']}  off target {summ['off_target']}"
             f"  |  green saved, red goal, grey off target, blue keeper")
     cv2.putText(img, text, (10, h - 14), cv2.FONT_HERSHEY_SIMPLEX, 0.5, white, 1, cv2.LINE_AA)
-    cv2.imwrite(str(path), img)
+    cv2.imwrite(str(path), np.vstack([img, _error_panel(result, w)]))
+
+
+def _error_panel(result: MatchResult, w: int, h: int = 300, max_dist_m: float = 8.0,
+                 max_rel: float = 0.3) -> np.ndarray:
+    """Localisation error / distance against distance: stereo orange, fisheye (floor) cyan."""
+    img = np.full((h, w, 3), 250, np.uint8)
+    x0, y0, x1, y1 = 60, 20, w - 20, h - 40
+
+    def px(d, rel):
+        return (int(x0 + (x1 - x0) * min(d, max_dist_m) / max_dist_m), int(y1 - (y1 - y0) * min(rel, max_rel) / max_rel))
+
+    grey, black = (200, 200, 200), (40, 40, 40)
+    for rel in (0.05, 0.1, 0.2, 0.3):
+        cv2.line(img, px(0, rel), px(max_dist_m, rel), grey, 1)
+        cv2.putText(img, f"{int(rel * 100)}%", (8, px(0, rel)[1] + 4), cv2.FONT_HERSHEY_SIMPLEX, 0.4, black, 1)
+    for d in range(0, int(max_dist_m) + 1):
+        cv2.putText(img, f"{d} m", (px(d, 0)[0] - 8, y1 + 18), cv2.FONT_HERSHEY_SIMPLEX, 0.4, black, 1)
+    cv2.line(img, px(0, 0.1), px(max_dist_m, 0.1), (0, 0, 200), 2)  # the seed's figure, 4.3.6
+    for pairs, col in ((result.fisheye_errors, (200, 160, 0)), (result.stereo_errors, (0, 120, 250))):
+        for d, e in pairs:
+            cv2.circle(img, px(d, e / max(d, 0.1)), 2, col, -1)
+    cv2.rectangle(img, (x0, y0), (x1, y1), black, 1)
+    cv2.putText(img, "error / distance vs distance: orange stereo, cyan fisheye (ball on floor), red line: seed's 10%",
+                (x0, h - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.45, black, 1, cv2.LINE_AA)
+    return img
