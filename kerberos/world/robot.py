@@ -36,7 +36,7 @@ class RobotConfig:
     kicker_zone_m: float = 0.25  # how far in front of the side the ball can be hit
     # stereo head
     head_height_m: float = 0.78  # high enough that the head never sees the keeper's own top
-    head_tilt_rad: float = math.radians(-16.0)  # negative looks down: sees the floor from ~1 m
+    head_tilt_rad: float = math.radians(-10.0)  # looks down: floor from 1.2 m, lobs up to +13 deg
     head_offset_x_m: float = 0.0
     pan_home_rad: float = -math.pi / 2.0
     pan_min_rad: float = -math.pi / 2.0 - math.radians(100.0)

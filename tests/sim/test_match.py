@@ -12,9 +12,9 @@ from kerberos.sim.match import Match
 from kerberos.sim.shots import load_scenario
 
 SCENARIO = {"shots": [
-    {"from_m": [-2.0, 0.8, 0.11], "velocity_mps": [-3.0, -0.6, 0.0]},
-    {"from_m": [-1.2, -1.0, 0.11], "velocity_mps": [-3.4, 0.35, 0.0]},
-    {"from_m": [-2.5, 0.0, 0.11], "velocity_mps": [-3.2, 0.2, 2.6]},
+    {"from_m": [-1.0, 0.8, 0.11], "velocity_mps": [-3.5, -0.7, 0.0]},
+    {"from_m": [-0.5, -1.0, 0.11], "velocity_mps": [-4.0, 0.3, 0.0]},
+    {"from_m": [-1.5, 0.0, 0.11], "velocity_mps": [-3.6, 0.2, 3.0]},
 ]}
 
 
