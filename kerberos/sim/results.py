@@ -151,7 +151,7 @@ def draw_report(result: MatchResult, field: FieldConfig, path: Path, px_per_m: i
     cv2.imwrite(str(path), np.vstack([img, _error_panel(result, w)]))
 
 
-def _error_panel(result: MatchResult, w: int, h: int = 300, max_dist_m: float = 8.0,
+def _error_panel(result: MatchResult, w: int, h: int = 300, max_dist_m: float = 10.0,
                  max_rel: float = 0.3) -> np.ndarray:
     """Localisation error / distance against distance: stereo orange, fisheye (floor) cyan."""
     img = np.full((h, w, 3), 250, np.uint8)
