@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from kerberos.sim.keeper import SimKeeper
-from kerberos.sim.physics import BallEvent, BallState, BoxObstacle, apply_kick, kick_power_from_pressure, step_ball
+from kerberos.sim.physics import BallEvent, BallState, BoxObstacle, apply_kick, step_ball
 from kerberos.sim.scene import RobotBox, Scene
 from kerberos.sim.shots import Shot
 from kerberos.world.field import Color, FieldConfig
@@ -81,8 +81,8 @@ class SimWorld:
         for side in ("left", "right"):
             active = self.keeper.kick_active(side)
             if active and not self._kick_done[side]:
-                power = kick_power_from_pressure(self.keeper.pressure_bar(), 8.0, 3.0)
-                kicked = apply_kick(self.ball, self.keeper.pose(), side, max(power, 0.2), self.robot, self.field)
+                kicked = apply_kick(self.ball, self.keeper.pose(), side, self.keeper.kick_power(side),
+                                    self.robot, self.field)
                 if kicked is not None:
                     self.ball = kicked
                     self._kick_done[side] = True
