@@ -96,12 +96,12 @@ class StereoBallLocator:
         self._prev_right = (right_t_ns, *ray_r)
         if abs(pan_rate_radps) > self.max_pan_rate_radps:
             return _not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
-        synced = prev is not None and 0 < right_t_ns - prev[0] <= self.max_gap_ns
+        synced = prev is not None and 0 < right_t_ns - prev[0] < self.max_gap_ns
         if not synced and abs(right_t_ns - left_t_ns) > self.sync_free_ns:
             return _not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
-        o_r, d_r = _interpolate_ray(left_t_ns, prev, self._prev_right, self.max_gap_ns)
+        o_r, d_r = st.interpolate_ray(left_t_ns, prev, self._prev_right, self.max_gap_ns)
         o_l, d_l = self._ray(rl.u_px, rl.v_px, self._Pinv1, self._R1, self._T_head_left, pan_left_rad)
-        p, gap = _closest_point(o_l, d_l, o_r, d_r)
+        p, gap = st.closest_point(o_l, d_l, o_r, d_r)
         if p is None:
             return _not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
         head = self.robot.T_robot_head(pan_left_rad)[:3, 3]
@@ -137,31 +137,6 @@ class StereoBallLocator:
 def _cut_by_border(blob: Blob, shape: tuple[int, ...]) -> bool:
     h, w = shape[:2]
     return blob.x0 <= 0 or blob.y0 <= 0 or blob.x1 >= w - 1 or blob.y1 >= h - 1
-
-
-def _interpolate_ray(t_target_ns: int, prev, cur, max_gap_ns: int) -> tuple[np.ndarray, np.ndarray]:
-    """The right camera's ray moved linearly to ``t_target_ns`` (at most one frame interval)."""
-    t1, o1, d1 = cur
-    if prev is None or not 0 < t1 - prev[0] <= max_gap_ns:
-        return o1, d1
-    t0, o0, d0 = prev
-    a = max(-1.0, min(1.0, (t_target_ns - t1) / (t1 - t0)))
-    d = d1 + a * (d1 - d0)
-    return o1 + a * (o1 - o0), d / np.linalg.norm(d)
-
-
-def _closest_point(o1: np.ndarray, d1: np.ndarray, o2: np.ndarray, d2: np.ndarray):
-    """Midpoint of the shortest segment between two rays, and its length; (None, inf) if they diverge."""
-    w = o1 - o2
-    b, d, e = float(d1 @ d2), float(d1 @ w), float(d2 @ w)
-    den = 1.0 - b * b
-    if den < 1e-12:
-        return None, math.inf
-    s1, s2 = (b * e - d) / den, (e - b * d) / den
-    if s1 <= 0 or s2 <= 0:
-        return None, math.inf
-    p1, p2 = o1 + s1 * d1, o2 + s2 * d2
-    return (p1 + p2) / 2.0, float(np.linalg.norm(p1 - p2))
 
 
 class FisheyeBallLocator:

@@ -67,27 +67,42 @@ def rectify_blob(blob: Blob, camera: PinholeModel, R: np.ndarray, P: np.ndarray)
                          blob.x0 <= 0, blob.x1 >= camera.width_px - 1)
 
 
-def interpolate_to(t_target_ns: int, prev: tuple[int, float, float] | None,
-                   cur: tuple[int, float, float],
-                   max_gap_ns: int = 2 * FRAME_PERIOD_NS) -> tuple[float, float]:
-    """Move a blob centre (u, v) linearly to another capture time (seed 4.3.2 "synchronization").
+def interpolate_ray(t_target_ns: int, prev: tuple[int, np.ndarray, np.ndarray] | None,
+                    cur: tuple[int, np.ndarray, np.ndarray],
+                    max_gap_ns: int = 2 * FRAME_PERIOD_NS) -> tuple[np.ndarray, np.ndarray]:
+    """Move a camera ray (origin, unit direction) linearly to another capture time (seed 4.3.2).
 
-    ``prev`` and ``cur`` are (t_ns, u_px, v_px) of two successive right-camera blobs. The
-    velocity between them moves ``cur`` to ``t_target_ns`` (the left capture time). When
-    there is no ``prev``, it is ``max_gap_ns`` or more older than ``cur`` (a frame or more
-    was missed: the motion is no longer known) or not older at all, ``cur`` is returned.
-    The step is clamped to one inter-frame interval either way so a late left frame
-    cannot throw the point far out.
+    ``prev`` and ``cur`` are (t_ns, origin (3,), direction (3,)) of two successive right-camera
+    rays in the robot frame. Their change moves ``cur`` to ``t_target_ns`` (the left capture
+    time). Without ``prev``, or with one ``max_gap_ns`` or more older than ``cur`` (a frame was
+    missed: the motion is no longer known) or not older at all, ``cur`` is returned. The step is
+    clamped to one inter-frame interval so a late left frame cannot throw the ray far out.
     """
-    t, u, v = cur
-    if prev is None:
-        return u, v
-    tp, up, vp = prev
-    dt = t - tp
-    if dt <= 0 or dt >= max_gap_ns:
-        return u, v
-    k = min(1.0, max(-1.0, (t_target_ns - t) / dt))
-    return u + k * (u - up), v + k * (v - vp)
+    t1, o1, d1 = cur
+    if prev is None or not 0 < t1 - prev[0] < max_gap_ns:
+        return o1, d1
+    t0, o0, d0 = prev
+    a = max(-1.0, min(1.0, (t_target_ns - t1) / (t1 - t0)))
+    d = d1 + a * (d1 - d0)
+    return o1 + a * (o1 - o0), d / np.linalg.norm(d)
+
+
+def closest_point(o1: np.ndarray, d1: np.ndarray, o2: np.ndarray,
+                  d2: np.ndarray) -> tuple[np.ndarray | None, float]:
+    """Midpoint of the shortest segment between two rays (unit directions), and its length.
+
+    (None, inf) when the rays are parallel or meet behind either origin.
+    """
+    w = o1 - o2
+    b, d, e = float(d1 @ d2), float(d1 @ w), float(d2 @ w)
+    den = 1.0 - b * b
+    if den < 1e-12:
+        return None, math.inf
+    s1, s2 = (b * e - d) / den, (e - b * d) / den
+    if s1 <= 0 or s2 <= 0:
+        return None, math.inf
+    p1, p2 = o1 + s1 * d1, o2 + s2 * d2
+    return (p1 + p2) / 2.0, float(np.linalg.norm(p1 - p2))
 
 
 def occlusion_side(left: RectifiedBlob, right: RectifiedBlob, min_diff_px: float = 2.0) -> str:

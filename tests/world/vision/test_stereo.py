@@ -65,16 +65,54 @@ def test_quantisation_error_model_matches_the_seed(robot):
     assert st.disparity_sigma_m(8.0, f, b) == pytest.approx(4 * st.disparity_sigma_m(4.0, f, b))
 
 
-def test_interpolate_to_moves_the_right_blob_to_the_left_capture_time():
-    prev, cur = (0, 100.0, 50.0), (40_000_000, 110.0, 48.0)
-    assert st.interpolate_to(20_000_000, prev, cur) == pytest.approx((105.0, 49.0))
-    assert st.interpolate_to(60_000_000, prev, cur) == pytest.approx((115.0, 47.0))
-    assert st.interpolate_to(40_000_000, prev, cur) == pytest.approx((110.0, 48.0))
-    # never more than one frame interval away from the newest observation
-    assert st.interpolate_to(200_000_000, prev, cur) == pytest.approx((120.0, 46.0))
-    assert st.interpolate_to(20_000_000, None, cur) == (110.0, 48.0)
-    assert st.interpolate_to(20_000_000, (-50_000_000, 90.0, 50.0), cur) == (110.0, 48.0)  # too old
-    assert st.interpolate_to(20_000_000, cur, cur) == (110.0, 48.0)
+def test_interpolate_ray_moves_the_right_ray_to_the_left_capture_time():
+    o = np.zeros(3)
+    d0, d1 = np.array([1.0, 0.0, 0.0]), np.array([1.0, 0.1, 0.0]) / math.hypot(1.0, 0.1)
+    prev, cur = (0, o, d0), (40_000_000, o + [0.0, 0.01, 0.0], d1)
+    oo, dd = st.interpolate_ray(20_000_000, prev, cur)
+    assert oo == pytest.approx([0.0, 0.005, 0.0]) and np.linalg.norm(dd) == pytest.approx(1.0)
+    assert math.atan2(dd[1], dd[0]) == pytest.approx(math.atan2(0.05, 1.0), abs=2e-3)
+    # never more than one frame interval away from the newest ray
+    far, _ = st.interpolate_ray(400_000_000, prev, cur)
+    assert far == pytest.approx([0.0, 0.02, 0.0])
+    assert st.interpolate_ray(20_000_000, None, cur)[0] is cur[1]
+    assert st.interpolate_ray(20_000_000, (-50_000_000, o, d0), cur)[0] is cur[1]  # too old
+
+
+def test_closest_point_of_two_rays_and_rays_that_do_not_meet():
+    p, gap = st.closest_point(np.array([0.0, 0.06, 0.0]), np.array([1.0, -0.06, 0.0]) / math.hypot(1, 0.06),
+                              np.array([0.0, -0.06, 0.0]), np.array([1.0, 0.06, 0.0]) / math.hypot(1, 0.06))
+    assert p == pytest.approx([1.0, 0.0, 0.0]) and gap == pytest.approx(0.0, abs=1e-12)
+    parallel = np.array([1.0, 0.0, 0.0])
+    assert st.closest_point(np.zeros(3), parallel, np.ones(3), parallel) == (None, math.inf)
+    behind = st.closest_point(np.zeros(3), parallel, np.array([-2.0, 1.0, 0.0]), np.array([0.0, -1.0, 0.0]))
+    assert behind == (None, math.inf)
+
+
+def test_ray_intersection_agrees_with_the_seeds_rectified_equation_8(robot):
+    from kerberos.world.vision.locate import StereoBallLocator
+    from kerberos.world.vision.colors import ColorTable
+    from kerberos.world.field import FieldConfig
+    loc = StereoBallLocator(robot, FieldConfig(), ColorTable.from_hsv())
+    rig, rect = loc.rig, loc.rig.rectification()
+    p_head = np.array([3.0, 0.4, -0.3])
+    pix = [m.project(g.apply(g.invert(T), p_head[None])) for m, T in
+           ((rig.left, rig.T_head_left()), (rig.right, rig.T_head_right()))]
+    rl, rr = (st.rectify_blob(_blob_at(u), cam, R, P) for u, cam, R, P in
+              ((pix[0][0], rig.left, rect["R1"], rect["P1"]), (pix[1][0], rig.right, rect["R2"], rect["P2"])))
+    seed = st.head_point_from_rectified(st.stereo_fix(rl, rr, rect["P1"], rect["P2"]).p_rect, rig)
+    pan = 0.0
+    o_l, d_l = loc._ray(rl.u_px, rl.v_px, loc._Pinv1, loc._R1, loc._T_head_left, pan)
+    o_r, d_r = loc._ray(rr.u_px, rr.v_px, loc._Pinv2, loc._R2, loc._T_head_right, pan)
+    ray, _ = st.closest_point(o_l, d_l, o_r, d_r)
+    assert g.apply(g.invert(robot.T_robot_head(pan)), ray[None])[0] == pytest.approx(seed, abs=1e-6)
+    assert seed == pytest.approx(p_head, abs=1e-6)
+
+
+def _blob_at(uv):
+    from kerberos.world.vision.blobs import Blob
+    u, v = float(uv[0]), float(uv[1])
+    return Blob(100, u, v, int(u) - 5, int(v) - 5, int(u) + 5, int(v) + 5, 90.0)
 
 
 def _rb(u, left, right, touches_left=False, touches_right=False):
