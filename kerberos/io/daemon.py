@@ -8,6 +8,7 @@ import signal
 
 from kerberos.io import launch
 from kerberos.io.bus import Bus
+from kerberos.io.frames import cleanup_stale
 
 log = logging.getLogger(__name__)
 
@@ -19,6 +20,8 @@ async def run_robot(cfg) -> int:
         loop.add_signal_handler(sig, stop.set)
     if cfg.launch.clock != "realtime":
         log.warning("the robot runs on the real clock; launch.clock=%s ignored", cfg.launch.clock)
+    for name in cleanup_stale(prefix=f"kerberos-{cfg.bus.robot}-"):  # left by a crashed run
+        log.warning("removed stale frame ring %s", name)
     clock = launch.MonotonicClock()
     async with Bus(cfg.bus) as bus:
         tasks = await launch.run_actors_here(cfg, list(cfg.launch.actors), bus, clock)

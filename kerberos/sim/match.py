@@ -29,7 +29,7 @@ import numpy as np
 from kerberos.io import launch
 from kerberos.io.bus import Bus, Inbox
 from kerberos.io.clock import LockstepClock
-from kerberos.io.frames import FrameRing, ring_name
+from kerberos.io.frames import FrameRing, cleanup_stale, ring_name
 from kerberos.io.protocol import MsgType
 from kerberos.sim.boards import KickerBoard, PanBoard, WheelBoard, open_pty_pair
 from kerberos.sim.keeper import SimKeeper
@@ -84,6 +84,8 @@ class Match:
         c = self.cfg
         robot = c.bus.robot
         r = c.robot
+        for name in cleanup_stale(prefix=f"kerberos-{robot}-"):  # left by a crashed run
+            log.warning("removed stale frame ring %s", name)
         sizes = {"left": (r.stereo_width_px, r.stereo_height_px), "right": (r.stereo_width_px, r.stereo_height_px),
                  "fisheye": (r.fisheye_size_px, r.fisheye_size_px)}
         self.sensors = {cam: FrameRing.create(ring_name(robot, f"sim_{cam}"), w, h, 3, n_slots=4)

@@ -8,7 +8,7 @@ import pytest
 from kerberos.io import keys
 from kerberos.io.bus import Bus, BusConfig, Inbox
 from kerberos.io.launch import free_tcp_endpoint
-from kerberos.world.messages import DriveCommand, PanCommand, PanState
+from kerberos.world.messages import ActorHealth, DriveCommand, PanCommand, PanState
 
 
 def test_keys_come_from_one_table():
@@ -47,7 +47,15 @@ async def test_two_sessions_exchange_typed_messages_and_drop_bad_payloads():
     async with Bus(a_cfg) as a, Bus(b_cfg) as b:
         inbox = Inbox()
         b.subscribe("cmd_pan", inbox)
-        await asyncio.sleep(0.5)  # let the peers connect and the subscription propagate
+        probe = Inbox()
+        b.subscribe("health", probe)
+        for _ in range(100):  # until the peers are connected and the subscriptions known
+            a.publish("health", ActorHealth(t_ns=0, actor="probe", handled=0, dropped_bad=0, dropped_overflow=0,
+                                            frames_torn=0, errors=0), actor="probe")
+            if len(probe):
+                break
+            await asyncio.sleep(0.05)
+        assert len(probe)
         a.put_raw(keys.key("cmd_pan", "t1"), b"\xc1 not msgpack")
         a.put_raw(keys.key("cmd_pan", "t1"), msgpack.packb({"t_ns": 1, "target_rad": "left"}))
         a.publish("cmd_pan", PanCommand(t_ns=7, target_rad=-1.2))
