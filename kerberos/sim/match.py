@@ -91,7 +91,7 @@ class Match:
         self.sensors = {cam: FrameRing.create(ring_name(robot, f"sim_{cam}"), w, h, 3, n_slots=4)
                         for cam, (w, h) in sizes.items()}
         latency = int(c.sim.latency_ms * 1e6) if self.lockstep else 0
-        now = (lambda: self.world.t_ns)
+        now = (lambda: self.world.t_ns) if self.lockstep else self._realtime_now
         ports = {}
         self.boards = {}
         for name, cls in (("wheel", WheelBoard), ("pan", PanBoard), ("kicker", KickerBoard)):
@@ -104,6 +104,11 @@ class Match:
             c, devices=dataclasses.replace(c.devices, **ports),
             vision=dataclasses.replace(c.vision, pan_latency_ms=c.sim.latency_ms if self.lockstep else 0.0),
             bus=dataclasses.replace(c.bus, listen=(), connect=(self.endpoint,), mode="client"))
+
+    def _realtime_now(self) -> int:
+        """Realtime: a board answers with the world as it is now, not as of the last capture."""
+        self.world.advance_to(time.monotonic_ns())
+        return self.world.t_ns
 
     async def _start_stack(self, bus: Bus) -> None:
         """Actors in child processes (spawned before our session opens) or in this loop."""
@@ -280,9 +285,10 @@ class Match:
         self._next[cam] += self._period
         if not self.lockstep:
             await asyncio.sleep(max(0.0, (t - time.monotonic_ns()) / 1e9))
-        events = self.world.advance_to(t)
+            t = max(t, self.world.t_ns)  # the boards may have moved the world on meanwhile
+        self.world.advance_to(t)
         await self._expose(bus, cam, t)
-        return events
+        return self.world.take_events()
 
     async def _expose(self, bus: Bus, cam: str, t: int) -> None:
         ring = self.sensors[cam]

@@ -62,10 +62,10 @@ class SimWorld:
 
     def park_ball(self) -> None:
         self.ball, self.in_play, self.shooter = PARKED_BALL, False, None
+        self.events.clear()
 
-    def advance_to(self, t_ns: int) -> list[BallEvent]:
-        """Step physics up to ``t_ns``; returns the ball events on the way."""
-        events: list[BallEvent] = []
+    def advance_to(self, t_ns: int) -> None:
+        """Step physics up to ``t_ns``; ball events wait in ``take_events``."""
         while self.t_ns < t_ns:
             step = min(self.dt_ns, t_ns - self.t_ns)
             self.t_ns += step
@@ -73,7 +73,11 @@ class SimWorld:
                 tick(self.t_ns)
             self.keeper.step(self.t_ns)
             if self.in_play:
-                events.extend(self._step_ball(step / 1e9))
+                self.events.extend(self._step_ball(step / 1e9))
+
+    def take_events(self) -> list[BallEvent]:
+        """The ball events since the last call (the referee's input)."""
+        events, self.events = self.events, []
         return events
 
     def _step_ball(self, dt_s: float) -> list[BallEvent]:
