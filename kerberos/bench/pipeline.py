@@ -50,7 +50,7 @@ def run(n_frames: int = 200, parts: tuple[str, ...] = ("render", "vision")) -> d
     scenes = _scenes(n_frames)
     pan = robot.pan_home_rad
     left = np.zeros((240, 320, 3), np.uint8)
-    right, fish = left.copy(), np.zeros((400, 400, 3), np.uint8)
+    fish = np.zeros((400, 400, 3), np.uint8)
     results = {"floor": _time(lambda i: cv2.cvtColor(left, cv2.COLOR_BGR2HSV), n_frames)}
     if "render" in parts:
         results["render stereo (one camera)"] = _time(

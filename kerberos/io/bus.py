@@ -16,7 +16,7 @@ import asyncio
 import json
 import logging
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import zenoh
 

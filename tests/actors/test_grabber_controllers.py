@@ -4,7 +4,6 @@ import asyncio
 import math
 import uuid
 
-import numpy as np
 import pytest
 
 from kerberos import config

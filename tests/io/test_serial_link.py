@@ -74,8 +74,7 @@ async def wheel_line():
 
 @pytest.mark.asyncio
 async def test_set_speeds_and_status_carry_device_state(wheel_line):
-    client, board, wheels, clock = (wheel_line.client, wheel_line.board, wheel_line.wheels,
-                                    wheel_line.clock)
+    client, wheels, clock = wheel_line.client, wheel_line.wheels, wheel_line.clock
     wheels.ticks = (123_456, -789)
     status = await client.set_speeds(0.5, -0.25)
     assert wheels.commands == [(0.5, -0.25, clock.t_ns + 2 * MS)]

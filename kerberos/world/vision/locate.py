@@ -11,7 +11,6 @@ import math
 
 import numpy as np
 
-from kerberos.world import geometry as g
 from kerberos.world.field import Color, FieldConfig
 from kerberos.world.messages import BallObservation
 from kerberos.world.robot import RobotConfig
