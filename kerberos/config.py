@@ -50,6 +50,7 @@ class VisionConfig:
     stereo_min_roundness: float = 45.0
     fisheye_min_roundness: float = 40.0
     ring_slots: int = 4
+    frame_rate_hz: float = 25.0  # the cameras' (seed 4.3.5: 25 Hz); pairs are at most ~a frame apart
     pan_latency_ms: float = 0.0  # command-to-motion latency of the pan board (measured on the robot)
 
 
@@ -72,7 +73,6 @@ class LaunchConfig:
 class SimConfig:
     shots: int = 20
     seed: int = 7
-    camera_rate_hz: float = 25.0
     latency_ms: float = 40.0  # modelled frame-to-actuator latency in lockstep mode
     physics_dt_ms: float = 2.0
     shot_timeout_s: float = 6.0

@@ -103,18 +103,14 @@ class PanController(_BoardActor):
 
     async def on_message(self, topic, msg, now_ns):
         r = self.cfg.robot
-        lo, hi = r.pan_min_rad, r.pan_max_rad
-        target = min(hi, max(lo, msg.target_rad))
-        steps = round((target - r.pan_home_rad) / r.pan_rad_per_step())
-        sps = int(r.pan_max_speed_radps / r.pan_rad_per_step())
-        status = await self._ask(self.board.set_target, steps, sps)
+        steps = r.pan_steps(msg.target_rad)
+        status = await self._ask(self.board.set_target, steps, int(r.pan_max_speed_radps / r.pan_rad_per_step()))
         if status is None:
             return []
-        rps = r.pan_rad_per_step()
         return [Out("pan_state", PanState(
-            t_ns=now_ns, angle_rad=r.pan_home_rad + status.position_steps * rps,
-            rate_radps=status.speed_sps * rps, target_rad=r.pan_home_rad + status.target_steps * rps,
-            commanded_rad=r.pan_home_rad + steps * rps, moving=status.moving))]
+            t_ns=now_ns, angle_rad=r.pan_angle(status.position_steps),
+            rate_radps=status.speed_sps * r.pan_rad_per_step(), target_rad=r.pan_angle(status.target_steps),
+            commanded_rad=r.pan_angle(steps), moving=status.moving))]
 
 
 class KickerController(_BoardActor):

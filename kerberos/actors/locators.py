@@ -48,7 +48,7 @@ class StereoLocator(Actor):
         self.core = StereoBallLocator(c.robot, c.field, ColorTable.from_hsv(),
                                       min_area_px=c.vision.stereo_min_area_px,
                                       min_roundness=c.vision.stereo_min_roundness)
-        self.pairer = StereoPairer(max_dt_ns=int(1.15e9 / c.sim.camera_rate_hz))
+        self.pairer = StereoPairer(max_dt_ns=int(1.15e9 / c.vision.frame_rate_hz))
         self.pan = PanTracker(c.robot.pan_home_rad, c.robot.pan_max_speed_radps, c.robot.pan_accel_radps2,
                               c.vision.pan_latency_ms / 1e3)
         self.reader = _RingReader(ctx.bus.robot)

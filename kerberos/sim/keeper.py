@@ -168,7 +168,7 @@ class SimKeeper:
 
     def pan_rad(self) -> float:
         """Head pan angle (robot frame): home plus the reported steps."""
-        return self.robot.pan_home_rad + self.position_steps() * self.robot.pan_rad_per_step()
+        return self.robot.pan_angle(self.position_steps())
 
     def pan_rate_radps(self) -> float:
         return self._pan_speed * self.robot.pan_rad_per_step()

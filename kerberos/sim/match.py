@@ -181,7 +181,7 @@ class Match:
         local = ball_in_robot_frame(truth)
         seen = np.array([obs.x_m, obs.y_m, obs.z_m])
         if obs.source == "stereo":
-            head = np.array([self.cfg.robot.head_offset_x_m, 0.0, self.cfg.robot.head_height_m])
+            head = self.cfg.robot.T_robot_head(0.0)[:3, 3]  # on the pan axis: the same for any pan
             dist = float(np.linalg.norm(local - head))
             self.result.stereo_errors.append((dist, float(np.linalg.norm(seen - local))))
         else:  # the fisheye measures a ball on the floor; in the air only its bearing holds (seed 4.4.3)
@@ -241,7 +241,7 @@ class Match:
         bus.close()
 
     async def _play(self, bus: Bus) -> None:
-        period = int(1e9 / self.cfg.sim.camera_rate_hz)
+        period = int(1e9 / self.cfg.vision.frame_rate_hz)
         self._next = {"left": self.world.t_ns + period,
                       "right": self.world.t_ns + period + int(period * self._rng.uniform(0.2, 0.9)),
                       "fisheye": self.world.t_ns + period + period // 2}

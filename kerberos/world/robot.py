@@ -79,5 +79,14 @@ class RobotConfig:
     def pan_rad_per_step(self) -> float:
         return 2.0 * math.pi / self.pan_steps_per_rev
 
+    def pan_steps(self, angle_rad: float) -> int:
+        """Stepper steps from pan home for a robot-frame head angle, inside the pan limits."""
+        target = min(self.pan_max_rad, max(self.pan_min_rad, angle_rad))
+        return round((target - self.pan_home_rad) / self.pan_rad_per_step())
+
+    def pan_angle(self, steps: float) -> float:
+        """Robot-frame head angle of a stepper position (steps from pan home)."""
+        return self.pan_home_rad + steps * self.pan_rad_per_step()
+
     def metres_per_tick(self) -> float:
         return 2.0 * math.pi * self.wheel_radius_m / self.encoder_ticks_per_rev

@@ -1,4 +1,5 @@
 import math
+import pytest
 
 from kerberos.world.geometry import wrap_angle
 
@@ -51,3 +52,11 @@ def test_stop_mode_brakes():
     drive.wheel_speeds(Pose(0, 0, 0), 0, 5, 0, "fast", 0)
     left, right = drive.wheel_speeds(Pose(0, 0, 0), 0, 5, 0, "stop", 20_000_000)
     assert left == right == 0.0
+
+
+def test_pan_steps_round_trip_and_stay_inside_the_pan_limits():
+    assert R.pan_steps(R.pan_home_rad) == 0
+    assert R.pan_angle(R.pan_steps(R.pan_home_rad + 0.5)) == pytest.approx(R.pan_home_rad + 0.5,
+                                                                            abs=R.pan_rad_per_step())
+    assert R.pan_angle(R.pan_steps(10.0)) <= R.pan_max_rad + R.pan_rad_per_step() / 2
+    assert R.pan_angle(R.pan_steps(-10.0)) >= R.pan_min_rad - R.pan_rad_per_step() / 2
