@@ -1,4 +1,5 @@
 import math
+
 import pytest
 
 from kerberos.world.geometry import wrap_angle
