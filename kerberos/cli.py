@@ -1,15 +1,35 @@
-"""The ``kerberos`` command: sim, run, watch, bench, and the internal ``actor``."""
+"""The ``kerberos`` command: sim, run, hall, watch, bench, and the internal ``actor``.
+
+Every command stops within a second on SIGTERM or Ctrl-C with exit code 0 and no traceback
+(``kerberos.stack.signals``). An error the user can cause (a config with a typo, a missing
+file, a port in use, a bad endpoint) is one line naming the thing, exit code 2.
+"""
 
 from __future__ import annotations
 
 import argparse
-import asyncio
 import json
 import logging
 import sys
 from pathlib import Path
 
-from kerberos import config as config_mod
+from kerberos.errors import UserError
+from kerberos.stack.signals import install_early_handlers, run_command
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, not usage plus a line
+        self.exit(2, f"kerberos: {message} (see kerberos --help)\n")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
 
 
 def _bus_flags(p: argparse.ArgumentParser) -> None:
@@ -20,33 +40,33 @@ def _bus_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", type=Path, help="TOML config (defaults are embedded)")
 
 
-def _load_config(args, extra: dict) -> config_mod.KerberosConfig:
-    text = args.config.read_text() if getattr(args, "config", None) else None
-    over = dict(extra)
-    if args.listen:
-        over["bus.listen"] = args.listen
-    if args.connect:
-        over["bus.connect"] = args.connect
-    return config_mod.load(text, over)
+def _match_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--shots", type=_positive_int)
+    p.add_argument("--seed", type=int)
+    p.add_argument("--json", type=Path, help="write the figures as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="kerberos", description="Kerberos, a RoboCup middle-size goalkeeper")
+    ap = _Parser(prog="kerberos", description="Kerberos, a RoboCup middle-size goalkeeper")
     ap.add_argument("-v", "--verbose", action="store_true")
-    sub = ap.add_subparsers(dest="cmd", required=True)
+    sub = ap.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
     s = sub.add_parser("sim", help="play a simulated match with the real stack")
-    s.add_argument("--shots", type=int)
-    s.add_argument("--seed", type=int)
+    _match_flags(s)
     s.add_argument("--clock", choices=("lockstep", "realtime"))
     s.add_argument("--processes", action="store_true", help="one process per actor")
     s.add_argument("--scenario", type=Path, help='JSON file {"shots": [{"from_m": [..], "velocity_mps": [..]}]}')
-    s.add_argument("--json", type=Path, help="write the figures as JSON")
     s.add_argument("--report", type=Path, help="write a PNG of the field with shot and keeper paths")
     s.add_argument("--log-dir", type=Path, help="actor process logs (with --processes)")
-    s.add_argument("--quiet", action="store_true", help="no progress bar")
     _bus_flags(s)
     r = sub.add_parser("run", help="run the robot stack (the daemon's command)")
+    r.add_argument("--processes", action="store_true", help="one process per actor (also: launch.processes)")
     _bus_flags(r)
+    h = sub.add_parser("hall", help="run only the simulated hall; the stack runs with `kerberos run`")
+    h.add_argument("--config-out", type=Path, required=True, help="write the stack's deploy file here")
+    _match_flags(h)
+    h.add_argument("--scenario", type=Path)
+    _bus_flags(h)
     w = sub.add_parser("watch", help="print the stack's traffic (decisions, world state) as JSON lines")
     w.add_argument("--robot", default="kerberos")
     w.add_argument("--topics", default="decision,world_state")
@@ -54,61 +74,112 @@ def _parser() -> argparse.ArgumentParser:
     _bus_flags(w)
     b = sub.add_parser("bench", help="benchmarks, as ratios to a floor measured in the same run")
     b.add_argument("what", choices=("frames", "vision", "render"))
-    b.add_argument("--frames", type=int, default=300)
+    b.add_argument("--frames", type=_positive_int, default=300)
     a = sub.add_parser("actor", help=argparse.SUPPRESS)
     a.add_argument("name")
-    a.add_argument("--config-json", required=True)
+    a.add_argument("--parent-pid", type=int, required=True)
     return ap
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
-                        format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    install_early_handlers()
     try:
-        return {"sim": _sim, "run": _run, "watch": _watch, "bench": _bench, "actor": _actor}[args.cmd](args)
-    except config_mod.ConfigError as exc:
-        print(f"kerberos: config error: {exc}", file=sys.stderr)
+        args = _parser().parse_args(argv)
+        logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                            format="%(asctime)s %(name)s %(levelname)s %(message)s")
+        commands = {"sim": _sim, "run": _run, "hall": _hall, "watch": _watch, "bench": _bench, "actor": _actor}
+        return commands[args.cmd](args)
+    except UserError as exc:
+        print(f"kerberos: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        return 0
+
+
+def _load_config(args, extra: dict):
+    from kerberos import config as config_mod
+
+    over = dict(extra)
+    if getattr(args, "listen", None):
+        over["bus.listen"] = args.listen
+    if getattr(args, "connect", None):
+        over["bus.connect"] = args.connect
+    if getattr(args, "config", None):
+        return config_mod.load_file(args.config, over)
+    return config_mod.load(None, over)
+
+
+def _match_config(args, extra: dict):
+    extra = {**extra, **{k: v for k, v in (("sim.shots", args.shots), ("sim.seed", args.seed)) if v is not None}}
+    return _load_config(args, extra)
+
+
+def _shots(args, cfg):
+    from kerberos.sim.shots import load_scenario, seeded_shots
+
+    if not args.scenario:
+        return seeded_shots(cfg.sim.shots, cfg.sim.seed, cfg.field)
+    try:
+        return load_scenario(json.loads(args.scenario.read_text()), cfg.field)
+    except (OSError, ValueError) as exc:
+        raise UserError(f"scenario {args.scenario}: {getattr(exc, 'strerror', None) or exc}") from None
 
 
 def _sim(args) -> int:
-    from kerberos.io.frames import FrameRingBusy
-    from kerberos.sim.match import Match
-    from kerberos.sim.results import draw_report, format_table
-    from kerberos.sim.shots import load_scenario, seeded_shots
+    from kerberos.sim.match import run_match
+    from kerberos.sim.results import draw_report
 
-    extra = {k: v for k, v in (("sim.shots", args.shots), ("sim.seed", args.seed),
-                               ("launch.clock", args.clock)) if v is not None}
+    extra = {"launch.clock": args.clock} if args.clock else {}
     if args.processes:
         extra["launch.processes"] = True
-    cfg = _load_config(args, extra)
-    if args.scenario:
-        try:
-            shots = load_scenario(json.loads(args.scenario.read_text()), cfg.field)
-        except (OSError, ValueError) as exc:
-            print(f"kerberos: scenario {args.scenario}: {exc}", file=sys.stderr)
-            return 2
-    else:
-        shots = seeded_shots(cfg.sim.shots, cfg.sim.seed, cfg.field)
+    cfg = _match_config(args, extra)
+    shots = _shots(args, cfg)
     if args.log_dir:
         args.log_dir.mkdir(parents=True, exist_ok=True)
     progress = None if args.quiet else _progress_bar
-    try:
-        result = asyncio.run(Match(cfg, shots, progress, args.log_dir).run())
-    except FrameRingBusy as exc:
-        print(f"kerberos: another match or stack runs as robot {cfg.bus.robot!r} on this host ({exc}); "
-              "stop it or choose another bus.robot", file=sys.stderr)
-        return 1
+
+    async def play() -> int:
+        result = await run_match(cfg, shots, progress, args.log_dir, args.verbose)
+        _print_result(result, args, progress)
+        if args.report:
+            draw_report(result, cfg.field, args.report)
+        return 0
+
+    return run_command(play)
+
+
+def _print_result(result, args, progress) -> None:
+    from kerberos.sim.results import format_table
+
     if progress:
         print(file=sys.stderr)
-    summary = result.summary()
-    print(format_table(summary))
+    print(format_table(result.summary()))
     if args.json:
         result.write_json(args.json)
-    if args.report:
-        draw_report(result, cfg.field, args.report)
-    return 0
+
+
+def _hall(args) -> int:
+    from kerberos import config as config_mod
+    from kerberos.sim.match import run_hall
+
+    cfg = _match_config(args, {"launch.clock": "realtime"})
+    shots = _shots(args, cfg)
+
+    def on_ready(hall) -> None:
+        data = config_mod.to_dict(hall.stack_config())
+        data.pop("sim")
+        args.config_out.write_text(config_mod.dumps(data, "Written by `kerberos hall`: the stack's deploy file for "
+                                                          "this hall's simulated devices."))
+        print(f"kerberos hall: devices ready; run the stack with: kerberos run --config {args.config_out}",
+              file=sys.stderr, flush=True)
+
+    progress = None if args.quiet else _progress_bar
+
+    async def play() -> int:
+        _print_result(await run_hall(cfg, shots, on_ready, progress), args, progress)
+        return 0
+
+    return run_command(play)
 
 
 def _progress_bar(done: int, total: int, result) -> None:
@@ -121,16 +192,17 @@ def _progress_bar(done: int, total: int, result) -> None:
 
 
 def _run(args) -> int:
-    from kerberos.io.daemon import run_robot
+    from kerberos.stack.daemon import run_robot
 
-    return asyncio.run(run_robot(_load_config(args, {})))
+    cfg = _load_config(args, {"launch.processes": True} if args.processes else {})
+    return run_command(lambda: run_robot(cfg, args.verbose))
 
 
 def _watch(args) -> int:
-    from kerberos.io.watch import watch
+    from kerberos.stack.watch import watch
 
     cfg = _load_config(args, {"bus.robot": args.robot})
-    return asyncio.run(watch(cfg, args.topics.split(","), args.count))
+    return run_command(lambda: watch(cfg, args.topics.split(","), args.count))
 
 
 def _bench(args) -> int:
@@ -146,6 +218,6 @@ def _bench(args) -> int:
 
 
 def _actor(args) -> int:
-    from kerberos.io.launch import actor_process_main
+    from kerberos.stack.launch import actor_process_main
 
-    return actor_process_main(args.name, args.config_json)
+    return actor_process_main(args.name, args.parent_pid)

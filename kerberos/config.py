@@ -9,26 +9,21 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import json
 import tomllib
 import typing
 from dataclasses import dataclass
 from dataclasses import field as _field
+from pathlib import Path
 from typing import Any
 
+from kerberos.errors import ConfigError
 from kerberos.io.bus import BusConfig
 from kerberos.world.drive import DriveConfig
 from kerberos.world.field import FieldConfig
 from kerberos.world.planner import PlannerConfig
 from kerberos.world.robot import RobotConfig
 from kerberos.world.rps import RPSConfig
-
-ACTORS = ("grabber_left", "grabber_right", "grabber_fisheye", "stereo_locator", "fisheye_locator",
-          "rps", "planner", "pan", "kicker", "drive")
-
-
-class ConfigError(ValueError):
-    """A configuration that cannot be used; the message names the key."""
-
 
 @dataclass(frozen=True, slots=True)
 class DevicesConfig:
@@ -41,6 +36,7 @@ class DevicesConfig:
     pan_port: str = "sim"
     kicker_port: str = "sim"
     baudrate: int = 115200
+    camera_pixel_format: str = ""  # V4L2 fourcc for the real cameras ("MJPG", "YUYV"); "" = driver's
 
 
 @dataclass(frozen=True, slots=True)
@@ -50,23 +46,35 @@ class VisionConfig:
     stereo_min_roundness: float = 45.0
     fisheye_min_roundness: float = 40.0
     ring_slots: int = 4
-    frame_rate_hz: float = 25.0  # the cameras' (seed 4.3.5: 25 Hz); pairs are at most ~a frame apart
+    frame_rate_hz: float = 25.0  # the cameras' (seed 4.3.5: 25 Hz), set on real cameras at open
     pan_latency_ms: float = 0.0  # command-to-motion latency of the pan board (measured on the robot)
+
+    def __post_init__(self) -> None:
+        if not 1.0 <= self.frame_rate_hz <= 1000.0:
+            raise ConfigError(f"vision.frame_rate_hz must be within 1..1000, got {self.frame_rate_hz}")
+
+    @property
+    def frame_period_ns(self) -> int:
+        """The one statement of the cameras' frame period: 1 / frame_rate_hz."""
+        return round(1e9 / self.frame_rate_hz)
 
 
 @dataclass(frozen=True, slots=True)
 class LaunchConfig:
     clock: str = "lockstep"  # or "realtime"
     processes: bool = False  # one process per actor
-    actors: tuple[str, ...] = ACTORS
+    actors: tuple[str, ...] = ()  # empty: every actor of the registry (kerberos.stack.registry)
     health_period_s: float = 1.0
+    restart_limit: int = 5  # more crashes of one actor than this within the window: give up
+    restart_window_s: float = 60.0
+    watchdog_window_s: float = 1.0  # the control loop is alive if each stage acted this recently
 
     def __post_init__(self) -> None:
         if self.clock not in ("lockstep", "realtime"):
             raise ConfigError(f"launch.clock must be 'lockstep' or 'realtime', got {self.clock!r}")
-        for a in self.actors:
-            if a not in ACTORS:
-                raise ConfigError(f"launch.actors: unknown actor {a!r}; known: {', '.join(ACTORS)}")
+        for name in ("health_period_s", "restart_window_s", "watchdog_window_s"):
+            if getattr(self, name) <= 0:
+                raise ConfigError(f"launch.{name} must be positive, got {getattr(self, name)}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -80,7 +88,13 @@ class SimConfig:
     noise_sigma: float = 6.0
     opponents: int = 2  # robots standing on the field besides the shooter
     barrier_timeout_s: float = 5.0
+    pan_miscount_rate: float = 0.0  # chance per pan command that the stepper board loses count (7.1)
+    stack_wait_s: float = 60.0  # the stack's actors must all report within this
     scenario: str = ""  # path of a JSON scenario; empty: the seeded shot mix
+
+    def __post_init__(self) -> None:
+        if self.shots < 1:
+            raise ConfigError(f"sim.shots must be at least 1, got {self.shots}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -109,6 +123,15 @@ def load(text: str | None = None, overrides: dict[str, Any] | None = None) -> Ke
         section, _, name = dotted.partition(".")
         data.setdefault(section, {})[name] = value
     return build(KerberosConfig, data, "")
+
+
+def load_file(path, overrides: dict[str, Any] | None = None) -> KerberosConfig:
+    """``load`` of a TOML file; a file that cannot be read is a ConfigError naming it."""
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise ConfigError(f"config file {path}: {exc.strerror or exc}") from None
+    return load(text, overrides)
 
 
 def to_dict(cfg) -> dict[str, Any]:
@@ -156,3 +179,32 @@ def _value(t, v, path: str):
     if t in (int, float, str, bool) and (not isinstance(v, t) or (t is int and isinstance(v, bool))):
         raise ConfigError(f"{path}: expected {t.__name__}, got {type(v).__name__} {v!r}")
     return v
+
+
+def dumps(sections: dict[str, dict[str, Any]], comment: str = "") -> str:
+    """TOML text of ``{section: {key: value}}``: str, int, float, bool, lists of them and
+    nested tables (``[rps.track]``); None (a default meaning "derived") is left out."""
+    lines = [f"# {c}" for c in comment.splitlines()]
+
+    def table(name: str, values: dict) -> None:
+        lines.append(f"\n[{name}]")
+        lines.extend(f"{k} = {_toml_value(v)}" for k, v in values.items() if v is not None and not isinstance(v, dict))
+        for k, v in values.items():
+            if isinstance(v, dict):
+                table(f"{name}.{k}", v)
+
+    for section, values in sections.items():
+        table(section, values)
+    return "\n".join(lines).lstrip("\n") + "\n"
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)  # a JSON string is a TOML basic string
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")

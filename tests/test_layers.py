@@ -1,4 +1,10 @@
-"""The layers hold: kerberos.world is pure (no event loop, bus, serial, io), actors use no zenoh."""
+"""The layers hold, every arrow in kerberos/ pointing one way.
+
+world (pure) <- io (every edge) <- actors (thin shells) <- stack (the composition root)
+<- sim (the simulated hall, above the stack it plays against) <- cli. io imports neither
+actors, stack, config nor sim; actors import neither stack nor sim; nothing below stack
+imports it.
+"""
 
 import ast
 import pathlib
@@ -31,3 +37,31 @@ def test_world_is_pure(path):
 def test_actors_do_not_touch_zenoh_or_serial_directly(path):
     bad = [n for n in imports(path) if n.split(".")[0] in ("zenoh", "serial", "serial_asyncio")]
     assert not bad, f"{path.relative_to(ROOT)} imports {bad}"
+
+
+def _under(names: set[str], packages: tuple[str, ...]) -> list[str]:
+    return sorted(n for n in names if any(n == p or n.startswith(p + ".") for p in packages))
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "io").rglob("*.py")), ids=lambda p: p.name)
+def test_io_imports_neither_actors_stack_config_nor_sim(path):
+    bad = _under(imports(path), ("kerberos.actors", "kerberos.stack", "kerberos.config", "kerberos.sim",
+                                 "kerberos.cli", "kerberos.bench"))
+    assert not bad, f"{path.relative_to(ROOT)} imports {bad}"
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "actors").rglob("*.py")), ids=lambda p: p.name)
+def test_actors_import_neither_stack_nor_sim(path):
+    bad = _under(imports(path), ("kerberos.stack", "kerberos.sim", "kerberos.cli", "kerberos.bench"))
+    assert not bad, f"{path.relative_to(ROOT)} imports {bad}"
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "stack").rglob("*.py")), ids=lambda p: p.name)
+def test_the_composition_root_does_not_import_the_simulator(path):
+    bad = _under(imports(path), ("kerberos.sim", "kerberos.cli", "kerberos.bench"))
+    assert not bad, f"{path.relative_to(ROOT)} imports {bad}"
+
+
+def test_config_sits_below_the_composition_root():
+    bad = _under(imports(ROOT / "config.py"), ("kerberos.actors", "kerberos.stack", "kerberos.sim", "kerberos.cli"))
+    assert not bad, f"config.py imports {bad}"

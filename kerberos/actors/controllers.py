@@ -1,51 +1,66 @@
 """Controller actors for the three boards on serial lines (seed 2.3.5): drive, pan, kicker.
 
-Each owns one serial link (a real port, or the simulator's pty) and answers every command
-from the planner with one request to its board; the board's reply becomes a state message
-(odometry, pan state, kicker state). A board that times out or NAKs is counted and logged;
-the next command tries again. On exit the wheels are stopped and the head is left still.
+Each drives one board (its declared port: a real port or the simulator's pty, opened and
+checked by the runner) and answers every command from the planner with one request to its
+board; the board's reply becomes a state message (odometry, pan state, kicker state). A
+board that NAKs or misses a reply is counted and logged at a bounded rate; the next command
+tries again, and a board that stops answering altogether is a lost device the runner
+reopens. Each command's capture-to-serial-write latency is recorded (realtime only: in
+lockstep capture times are the simulator's). On exit the wheels are stopped.
 """
 
 from __future__ import annotations
 
 import logging
 
-from kerberos.actors.base import Actor, Out
+from kerberos.actors.base import Actor, BoardPort, Out
+from kerberos.io.devices import DeviceLost
 from kerberos.io.protocol import FIRE_LEFT, FIRE_RIGHT, PeerError
-from kerberos.io.serial_link import KickerBoardClient, PanBoardClient, SerialLink, WheelBoardClient
-from kerberos.world.drive import BaseLineDrive, Odometer, Pose
+from kerberos.io.ratelog import RateLimitedLog
+from kerberos.world.drive import BaseLineDrive, Odometer
 from kerberos.world.messages import KickerState, Odometry, PanState
+from kerberos.world.pan import PanGlitchDetector
+from kerberos.world.planner import base_pose
 
 log = logging.getLogger(__name__)
+_rlog = RateLimitedLog(log)
 
 _KICK_MASK = {"left": FIRE_LEFT, "right": FIRE_RIGHT, "both": FIRE_LEFT | FIRE_RIGHT}
 
 
 class _BoardActor(Actor):
-    port_field = ""
-    client_cls = WheelBoardClient
+    board_kind = ""
+
+    def __init__(self, cfg) -> None:
+        super().__init__(cfg)
+        self.ports = {"board": BoardPort(self.board_kind)}
+        self.board = None
+        self._realtime = False
 
     async def start(self, ctx) -> None:
-        path = getattr(self.cfg.devices, self.port_field)
-        self.link = await SerialLink.open(path, baudrate=self.cfg.devices.baudrate)
-        self.board = self.client_cls(self.link)
-        await self.board.verify()
+        self.board = ctx.port("board")
+        self._realtime = not getattr(ctx.clock, "lockstep", False)
 
     async def _ask(self, call, *args):
+        """The board's reply, or None after a NAK or a missed reply (counted, logged)."""
         try:
             return await call(*args)
         except PeerError as exc:
             self.stats.errors += 1
-            log.warning("%s: board error: %s", self.name, exc)
+            _rlog.warning(f"board:{self.name}", "%s: board error: %s", self.name, exc)
             return None
 
+    def _carried_out(self, cmd) -> None:
+        """Record the latency from the capture of the frame that caused ``cmd`` to its write."""
+        if self._realtime and cmd.cause_camera != "none":
+            self.stats.latency_ms.append((self.board.link.last_write_ns - cmd.cause_t_ns) / 1e6)
+
     async def stop(self) -> None:
-        link = getattr(self, "link", None)
-        if link is not None:
+        if self.board is not None:
             try:
                 await self._safe()
-            finally:
-                await link.close()
+            except DeviceLost:
+                pass  # nothing to leave safe on a line that has gone
 
     async def _safe(self) -> None:
         """Leave the actuator safe."""
@@ -57,28 +72,37 @@ class DriveController(_BoardActor):
     name = "drive"
     consumes = (("cmd_drive", {}),)
     produces = ("odometry",)
-    port_field = "wheel_port"
-    client_cls = WheelBoardClient
-    tick_period_s = 0.02  # realtime: keep the board's watchdog fed between commands
+    board_kind = "wheel"
+    tick_period_s = 0.02  # realtime: odometry at 50 Hz and the board's watchdog fed between commands
+
+    def __init__(self, cfg) -> None:
+        super().__init__(cfg)
+        start = base_pose(cfg.field, cfg.planner)
+        self.odo = Odometer(cfg.robot, start)
+        self.control = BaseLineDrive(cfg.robot, cfg.drive)
+        self.cmd = None
 
     async def start(self, ctx) -> None:
         await super().start(ctx)
-        d = self.cfg.drive
-        self.odo = Odometer(self.cfg.robot, Pose(d.start_x_m, d.start_y_m, d.start_theta_rad))
-        self.control = BaseLineDrive(self.cfg.robot, d)
-        self.cmd = None
+        self.odo.rebase()  # a board that was reconnected may count its ticks from anew
 
     async def on_message(self, topic, msg, now_ns):
         self.cmd = msg
-        return await self._step(now_ns)
+        out = await self._step(now_ns)
+        self._carried_out(msg)
+        return out
 
     async def on_tick(self, now_ns):
-        return await self._step(now_ns) if self.cmd is not None else []
+        return await self._step(now_ns)
 
     async def _step(self, now_ns: int) -> list[Out]:
         c = self.cmd
-        left, right = self.control.wheel_speeds(self.odo.pose, c.target_x_m, c.target_y_m,
-                                                c.target_theta_rad, c.mode, now_ns)
+        p = self.odo.pose
+        if c is None:  # nothing commanded yet: hold still
+            left, right = self.control.wheel_speeds(p, p.x_m, p.y_m, p.theta_rad, "stop", 0.0, now_ns)
+        else:
+            left, right = self.control.wheel_speeds(p, c.target_x_m, c.target_y_m, c.target_theta_rad,
+                                                    c.mode, c.max_speed_mps, now_ns)
         status = await self._ask(self.board.set_speeds, left, right)
         if status is None:
             return []
@@ -93,24 +117,48 @@ class DriveController(_BoardActor):
 
 
 class PanController(_BoardActor):
-    """Stereo head pan: target angle to stepper steps (0 steps = pan home)."""
+    """Stereo head pan: target angle to stepper steps (0 steps = pan home).
+
+    The seed's stepper "sometimes returned the wrong angle" (7.1): a reported position the
+    head cannot have reached since the last report is a miscount; the head is re-homed and
+    the pan state says ``homing`` until it is back, so no frame is located with a wrong pan.
+    """
 
     name = "pan"
     consumes = (("cmd_pan", {}),)
     produces = ("pan_state",)
-    port_field = "pan_port"
-    client_cls = PanBoardClient
+    board_kind = "pan"
+
+    def __init__(self, cfg) -> None:
+        super().__init__(cfg)
+        r = cfg.robot
+        self.glitches = PanGlitchDetector(r.pan_max_speed_radps / r.pan_rad_per_step(),
+                                          r.pan_accel_radps2 / r.pan_rad_per_step())
+
+    async def start(self, ctx) -> None:
+        await super().start(ctx)
+        self.glitches.reset()
 
     async def on_message(self, topic, msg, now_ns):
         r = self.cfg.robot
         steps = r.pan_steps(msg.target_rad)
-        status = await self._ask(self.board.set_target, steps, int(r.pan_max_speed_radps / r.pan_rad_per_step()))
+        if self.glitches.homing:
+            status = await self._ask(self.board.status)
+        else:
+            status = await self._ask(self.board.set_target, steps, int(r.pan_max_speed_radps / r.pan_rad_per_step()))
+            self._carried_out(msg)
         if status is None:
             return []
+        if self.glitches.check(status.position_steps, status.speed_sps, status.homing, now_ns):
+            self.stats.extra["pan_glitches"] = self.stats.extra.get("pan_glitches", 0) + 1
+            self.stats.errors += 1
+            _rlog.warning(f"glitch:{self.name}", "%s: the stepper reported an impossible jump to %d steps; re-homing",
+                          self.name, status.position_steps)
+            status = await self._ask(self.board.home) or status
         return [Out("pan_state", PanState(
             t_ns=now_ns, angle_rad=r.pan_angle(status.position_steps),
             rate_radps=status.speed_sps * r.pan_rad_per_step(), target_rad=r.pan_angle(status.target_steps),
-            commanded_rad=r.pan_angle(steps), moving=status.moving))]
+            commanded_rad=r.pan_angle(steps), moving=status.moving, homing=self.glitches.homing))]
 
 
 class KickerController(_BoardActor):
@@ -119,11 +167,11 @@ class KickerController(_BoardActor):
     name = "kicker"
     consumes = (("cmd_kick", {}),)
     produces = ("kicker_state",)
-    port_field = "kicker_port"
-    client_cls = KickerBoardClient
+    board_kind = "kicker"
 
     async def on_message(self, topic, msg, now_ns):
         status = await self._ask(self.board.fire, _KICK_MASK[msg.kicker], msg.duration_ms)
+        self._carried_out(msg)
         if status is None:
             return []
         if status.refused:

@@ -1,36 +1,53 @@
 """Ball locator actors: the stereo pipeline (seed 4.3.5) and the fisheye pipeline (4.4.2).
 
 They map frames from the grabbers' rings without copying, run the pure locators of
-``kerberos.world.vision`` and publish robot-local ball observations. A frame whose slot
-was overwritten while it was being processed (a torn read) is dropped, never used.
+``kerberos.world.vision`` and publish robot-local ball observations that name the newest
+frame they came from (for the latency of what they cause). A frame whose slot was
+overwritten while it was being processed (a torn read) is dropped, never used; a frame
+reference that does not fit its ring (a slot it does not have, another size) is refused.
 """
 
 from __future__ import annotations
 
-import logging
+import dataclasses
 
-from kerberos.actors.base import Actor, Out
-from kerberos.io.frames import FrameRing, ring_name
+from kerberos.actors.base import Actor, Out, Refused
+from kerberos.io.frames import FrameRing, FrameRingError, ring_name
 from kerberos.world.pairing import StereoPairer
 from kerberos.world.pan import PanTracker
 from kerberos.world.vision.colors import ColorTable
-from kerberos.world.vision.locate import FisheyeBallLocator, StereoBallLocator
-
-log = logging.getLogger(__name__)
+from kerberos.world.vision.locate import FisheyeBallLocator, StereoBallLocator, not_seen
 
 
 class _RingReader:
-    """Attach camera rings lazily: a grabber may start after its readers."""
+    """Attach camera rings lazily (a grabber may start after its readers) and again when a
+    restarted grabber made its ring anew."""
 
     def __init__(self, robot: str) -> None:
         self.robot = robot
         self.rings: dict[str, FrameRing] = {}
 
     def view(self, ref):
-        ring = self.rings.get(ref.camera)
-        if ring is None:
-            ring = self.rings[ref.camera] = FrameRing.attach(ring_name(self.robot, ref.camera))
+        """The frame's zero-copy view, None if it is gone already; Refused if it cannot be ours."""
+        ring = self._ring(ref.camera)
+        if ring.replaced():
+            ring.close()
+            ring = self._ring(ref.camera, fresh=True)
+        if (ref.width_px, ref.height_px) != (ring.width, ring.height):
+            raise Refused(f"frame {ref.width_px}x{ref.height_px} for a {ring.width}x{ring.height} ring")
+        if ref.slot != ring.slot_of(ref.seq):
+            raise Refused(f"frame {ref.seq} named slot {ref.slot} of a {ring.n_slots}-slot ring")
         return ring.read(ref.seq, ref.slot)
+
+    def _ring(self, camera: str, fresh: bool = False) -> FrameRing:
+        ring = None if fresh else self.rings.get(camera)
+        if ring is None:
+            try:
+                ring = self.rings[camera] = FrameRing.attach(ring_name(self.robot, camera))
+            except FrameRingError as exc:
+                self.rings.pop(camera, None)
+                raise Refused(str(exc)) from None
+        return ring
 
     def close(self) -> None:
         for r in self.rings.values():
@@ -43,12 +60,17 @@ class StereoLocator(Actor):
     consumes = (("frame", {"camera": "left"}), ("frame", {"camera": "right"}), ("pan_state", {}))
     produces = ("ball_stereo",)
 
+    def __init__(self, cfg) -> None:
+        super().__init__(cfg)
+        self.reader: _RingReader | None = None
+
     async def start(self, ctx) -> None:
         c = self.cfg
         self.core = StereoBallLocator(c.robot, c.field, ColorTable.from_hsv(),
                                       min_area_px=c.vision.stereo_min_area_px,
-                                      min_roundness=c.vision.stereo_min_roundness)
-        self.pairer = StereoPairer(max_dt_ns=int(1.15e9 / c.vision.frame_rate_hz))
+                                      min_roundness=c.vision.stereo_min_roundness,
+                                      frame_period_ns=c.vision.frame_period_ns)
+        self.pairer = StereoPairer.for_frame_period(c.vision.frame_period_ns)
         self.pan = PanTracker(c.robot.pan_home_rad, c.robot.pan_max_speed_radps, c.robot.pan_accel_radps2,
                               c.vision.pan_latency_ms / 1e3)
         self.reader = _RingReader(ctx.bus.robot)
@@ -61,6 +83,10 @@ class StereoLocator(Actor):
         if pair is None:
             return []
         left, right = pair
+        newest = max(left, right, key=lambda r: r.t_ns)
+        if self.pan.homing_at(left.t_ns) or self.pan.homing_at(right.t_ns):
+            self.stats.extra["homing"] = self.stats.extra.get("homing", 0) + 1  # pan unknown: no fix
+            return [Out("ball_stereo", _caused_by(not_seen("stereo", left.t_ns, left.seq), newest))]
         vl, vr = self.reader.view(left), self.reader.view(right)
         if vl is None or vr is None:
             self.stats.frames_torn += 1
@@ -71,10 +97,10 @@ class StereoLocator(Actor):
         if not (vl.valid() and vr.valid()):
             self.stats.frames_torn += 1  # overwritten while we read it: drop the result
             return []
-        return [Out("ball_stereo", obs)]
+        return [Out("ball_stereo", _caused_by(obs, newest))]
 
-    async def stop(self) -> None:
-        if hasattr(self, "reader"):
+    def close(self) -> None:
+        if self.reader is not None:
             self.reader.close()
 
 
@@ -82,6 +108,10 @@ class FisheyeLocator(Actor):
     name = "fisheye_locator"
     consumes = (("frame", {"camera": "fisheye"}),)
     produces = ("ball_fisheye",)
+
+    def __init__(self, cfg) -> None:
+        super().__init__(cfg)
+        self.reader: _RingReader | None = None
 
     async def start(self, ctx) -> None:
         c = self.cfg
@@ -99,8 +129,13 @@ class FisheyeLocator(Actor):
         if not v.valid():
             self.stats.frames_torn += 1
             return []
-        return [Out("ball_fisheye", obs)]
+        return [Out("ball_fisheye", _caused_by(obs, msg))]
 
-    async def stop(self) -> None:
-        if hasattr(self, "reader"):
+    def close(self) -> None:
+        if self.reader is not None:
             self.reader.close()
+
+
+def _caused_by(obs, ref):
+    """The observation naming the frame it came from."""
+    return dataclasses.replace(obs, cause_camera=ref.camera, cause_seq=ref.seq, cause_t_ns=ref.t_ns)

@@ -11,8 +11,9 @@ class PlannerActor(Actor):
     consumes = (("world_state", {}),)
     produces = ("decision", "cmd_drive", "cmd_pan", "cmd_kick")
 
-    async def start(self, ctx) -> None:
-        self.core = Planner(self.cfg.field, self.cfg.robot, self.cfg.planner)
+    def __init__(self, cfg) -> None:
+        super().__init__(cfg)
+        self.core = Planner(cfg.field, cfg.robot, cfg.planner)
 
     async def on_message(self, topic, msg, now_ns):
         out = self.core.decide(msg, now_ns)

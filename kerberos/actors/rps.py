@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from kerberos.actors.base import Actor, Out
+from kerberos.world.planner import base_pose
 from kerberos.world.rps import RPS
 
 
@@ -11,8 +12,10 @@ class RPSKeeper(Actor):
     consumes = (("ball_stereo", {}), ("ball_fisheye", {}), ("odometry", {}), ("pan_state", {}))
     produces = ("world_state",)
 
-    async def start(self, ctx) -> None:
-        self.core = RPS(self.cfg.field, self.cfg.robot, self.cfg.rps)
+    def __init__(self, cfg) -> None:
+        super().__init__(cfg)
+        start = base_pose(cfg.field, cfg.planner)
+        self.core = RPS(cfg.field, cfg.robot, cfg.rps, (start.x_m, start.y_m, start.theta_rad))
 
     async def on_message(self, topic, msg, now_ns):
         if topic == "odometry":

@@ -7,23 +7,25 @@ frame, a plain vectorised per-pixel pass over the same amount of data.
 
 from __future__ import annotations
 
-import math
 import time
 
 import cv2
 import numpy as np
 
+from kerberos.config import VisionConfig
 from kerberos.sim.render import Renderer
 from kerberos.sim.scene import RobotBox, Scene
 from kerberos.world.field import FieldConfig
 from kerberos.world.messages import BallObservation, Odometry
-from kerberos.world.planner import Planner, PlannerConfig
+from kerberos.world.planner import Planner, PlannerConfig, base_pose
 from kerberos.world.robot import RobotConfig
 from kerberos.world.rps import RPS, RPSConfig
 from kerberos.world.vision.colors import ColorTable
 from kerberos.world.vision.locate import FisheyeBallLocator, StereoBallLocator
 
-KEEPER = (-4.15, 0.0, math.pi / 2)
+FRAME_PERIOD_NS = VisionConfig().frame_period_ns  # the synthetic frames come at the cameras' rate
+_BASE = base_pose(FieldConfig(), PlannerConfig())
+KEEPER = (_BASE.x_m, _BASE.y_m, _BASE.theta_rad)
 
 
 def _time(fn, n: int) -> np.ndarray:
@@ -63,7 +65,7 @@ def run(n_frames: int = 200, parts: tuple[str, ...] = ("render", "vision")) -> d
 
 def _vision(field, robot, renderer, scenes, n) -> dict:
     table = ColorTable.from_hsv()
-    stereo = StereoBallLocator(robot, field, table)
+    stereo = StereoBallLocator(robot, field, table, frame_period_ns=FRAME_PERIOD_NS)
     fisheye = FisheyeBallLocator(robot, field, table)
     pan = robot.pan_home_rad
     pairs, fishes = [], []
@@ -75,12 +77,14 @@ def _vision(field, robot, renderer, scenes, n) -> dict:
         renderer.render_fisheye(s, f)
         pairs.append((a, b))
         fishes.append(f)
-    rps, planner = RPS(field, robot, RPSConfig()), Planner(field, robot, PlannerConfig())
+    start = base_pose(field, PlannerConfig())
+    rps = RPS(field, robot, RPSConfig(), (start.x_m, start.y_m, start.theta_rad))
+    planner = Planner(field, robot, PlannerConfig())
     rps.on_odometry(Odometry(t_ns=0, x_m=KEEPER[0], y_m=0.0, theta_rad=KEEPER[2], v_mps=0.0, omega_radps=0.0,
                              left_mps=0.0, right_mps=0.0))
 
     def world(i):
-        obs = BallObservation(source="stereo", frame_seq=i, t_ns=(i + 1) * 40_000_000, seen=True, x_m=-0.3 + 0.01 * i,
+        obs = BallObservation(source="stereo", frame_seq=i, t_ns=(i + 1) * FRAME_PERIOD_NS, seen=True, x_m=-0.3 + 0.01 * i,
                               y_m=-2.5 + 0.05 * (i % 40), z_m=0.11, distance_m=2.5, bearing_rad=-1.4, sigma_m=0.05,
                               blob_area_px=100, disparity_px=13.0)
         planner.decide(rps.on_ball(obs, obs.t_ns), obs.t_ns)
@@ -94,7 +98,7 @@ def _vision(field, robot, renderer, scenes, n) -> dict:
 
 
 def _pair_args(pair, i: int, pan: float):
-    return pair[0], i * 40_000_000, pair[1], i * 40_000_000 + 10_000_000, pan, pan, i
+    return pair[0], i * FRAME_PERIOD_NS, pair[1], i * FRAME_PERIOD_NS + 10_000_000, pan, pan, i
 
 
 def format_table(result: dict) -> str:

@@ -15,14 +15,39 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
+import socket
 from collections import deque
 from dataclasses import dataclass
 
 import zenoh
 
+from kerberos.errors import UserError
 from kerberos.io import codec, keys
+from kerberos.io.ratelog import RateLimitedLog
 
 log = logging.getLogger(__name__)
+_rlog = RateLimitedLog(log)
+
+LINK_PROTOCOLS = ("tcp", "udp", "tls", "quic", "ws", "unixsock-stream", "unixpipe", "serial", "vsock")
+
+
+class BusError(UserError):
+    """The bus cannot be opened as configured (a port in use, an endpoint zenoh refuses)."""
+
+
+def free_tcp_endpoint() -> str:
+    """A loopback TCP endpoint on a port the kernel says is free now."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return f"tcp/127.0.0.1:{s.getsockname()[1]}"
+
+
+def check_endpoint(ep: str) -> None:
+    """Raise ValueError unless ``ep`` is zenoh endpoint syntax: ``proto/address[?params]``."""
+    proto, sep, address = ep.partition("/")
+    if not sep or proto not in LINK_PROTOCOLS or not address.split("?")[0].split("#")[0]:
+        raise ValueError(f"bus endpoint {ep!r} is not a zenoh endpoint: use PROTO/ADDRESS with PROTO one of "
+                         f"{', '.join(LINK_PROTOCOLS)} (e.g. tcp/127.0.0.1:7447)")
 
 _PRIORITY = {
     "real_time": zenoh.Priority.REAL_TIME,
@@ -50,12 +75,13 @@ class BusConfig:
         if self.mode not in ("peer", "client", "router"):
             raise ValueError(f"bus.mode must be peer, client or router, got {self.mode!r}")
         for ep in (*self.listen, *self.connect):
-            if "/" not in ep:
-                raise ValueError(f"bus endpoint {ep!r} is not zenoh endpoint syntax (e.g. tcp/127.0.0.1:7447)")
+            check_endpoint(ep)
 
     def zenoh_config(self) -> zenoh.Config:
         c = zenoh.Config()
         c.insert_json5("mode", json.dumps(self.mode))
+        # frames travel in our own rings; zenoh's shared memory would only leave files in /dev/shm
+        c.insert_json5("transport/shared_memory/enabled", "false")
         c.insert_json5("scouting/multicast/enabled", json.dumps(self.multicast_scouting))
         c.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
         c.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
@@ -92,7 +118,7 @@ class Inbox:
         if len(q) >= topic.depth:
             self.counters.dropped_overflow += 1
             if topic.kind == "command":
-                log.warning("inbox full: command on %s dropped", key)
+                _rlog.warning(f"full:{key}", "inbox full: command on %s dropped", key)
                 return
             q.popleft()[0] = False  # newest wins for sensors
         item = [True, topic.name, key, msg]
@@ -113,6 +139,14 @@ class Inbox:
     def __len__(self) -> int:
         return sum(len(q) for q in self._per_topic.values())
 
+    def clear(self) -> int:
+        """Drop everything waiting (stale after a device came back); returns how many."""
+        n = len(self)
+        self._items.clear()
+        self._per_topic.clear()
+        self.counters.dropped_overflow += n
+        return n
+
 
 class Bus:
     """One zenoh session of this process, shared by its actors."""
@@ -122,6 +156,7 @@ class Bus:
         self.robot = cfg.robot
         self._session: zenoh.Session | None = None
         self._subs: list = []
+        self._tokens: list = []
         self._pubs: dict[str, zenoh.Publisher] = {}
         self._loop: asyncio.AbstractEventLoop | None = None
         self.counters = Counters()
@@ -134,19 +169,24 @@ class Bus:
         self.close()
 
     def open(self) -> None:
+        """Open the session. Raises BusError (a UserError) naming the endpoint zenoh refused."""
         self._loop = asyncio.get_running_loop()
-        self._session = zenoh.open(self.cfg.zenoh_config())
+        try:
+            self._session = zenoh.open(self.cfg.zenoh_config())
+        except zenoh.ZError as exc:
+            raise BusError(_bus_error_text(str(exc), self.cfg)) from None
 
     def close(self) -> None:
         """Undeclare everything and close the session; safe to call twice."""
         if self._session is None:
             return
-        for sub in self._subs:
+        for sub in (*self._subs, *self._tokens):
             try:
                 sub.undeclare()
             except zenoh.ZError:
                 pass
         self._subs.clear()
+        self._tokens.clear()
         self._pubs.clear()
         self._session.close()
         self._session = None
@@ -204,12 +244,39 @@ class Bus:
             except codec.DecodeError as exc:
                 self.counters.dropped_bad += 1
                 inbox.counters.dropped_bad += 1
-                log.warning("dropped bad payload on %s: %s", key, exc)
+                _rlog.warning(f"bad:{key}", "dropped bad payload on %s: %s", key, exc)
                 return
             inbox.counters.received += 1
             inbox.push(t, key, msg)
 
         return deliver
+
+    def declare_alive(self, name: str):
+        """A liveliness token ``kerberos/<robot>/alive/<name>``, gone with ``undeclare`` or the session."""
+        token = self.session.liveliness().declare_token(keys.key("alive", self.robot, actor=name))
+        self._tokens.append(token)
+        return token
+
+    def undeclare(self, token) -> None:
+        """Withdraw a liveliness token (no-op once the bus is closed)."""
+        if token in self._tokens:
+            self._tokens.remove(token)
+            token.undeclare()
+
+    def subscribe_alive(self, on_change) -> None:
+        """``on_change(name, alive)`` on the loop for every token of this robot, current ones first."""
+        loop = self._loop
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            name = str(sample.key_expr).rsplit("/", 1)[-1]
+            alive = sample.kind == zenoh.SampleKind.PUT
+            try:
+                loop.call_soon_threadsafe(on_change, name, alive)
+            except RuntimeError:
+                pass
+
+        self._subs.append(self.session.liveliness().declare_subscriber(
+            keys.subscription("alive", self.robot), on_sample, history=True))
 
     def subscribe_raw(self, key_expr: str, on_sample) -> None:
         """A raw zenoh subscription kept until close (for services such as the sim clock)."""
@@ -218,3 +285,12 @@ class Bus:
     def put_raw(self, key_expr: str, payload: bytes) -> None:
         """Publish raw bytes (tests and tools that inject traffic)."""
         self.session.put(key_expr, payload)
+
+
+def _bus_error_text(err: str, cfg: BusConfig) -> str:
+    """zenoh's error as one line a user can act on (no source locations)."""
+    first = err.split(" at /")[0].split(" at src/")[0].strip()
+    if "Address already in use" in err:
+        ep = next((e for e in cfg.listen if e.split("/", 1)[-1].split("?")[0] in err), ", ".join(cfg.listen))
+        return f"bus: cannot listen on {ep}: address already in use"
+    return f"bus: {first}"

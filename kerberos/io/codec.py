@@ -6,7 +6,8 @@ checks every declared field for presence, type, range (``rng``), allowed values
 
 Error handling: ``decode`` raises ``DecodeError`` naming the field for any payload a peer
 got wrong. Callers at the bus edge catch it, count it and drop the payload; an actor never
-sees a bad message. ``encode`` raising is our bug (a field of the wrong type).
+sees a bad message. ``encode`` checks the same rules and raises ``EncodeError`` naming the
+field: a value out of range is the sender's bug and is caught at the sender, never sent.
 """
 
 from __future__ import annotations
@@ -25,12 +26,23 @@ class DecodeError(ValueError):
     """A payload that is not a valid message of the expected type."""
 
 
+class EncodeError(ValueError):
+    """A message we were about to send breaks its own schema (our bug, at the sender)."""
+
+
 def encode(msg) -> bytes:
-    """Pack a message dataclass into msgpack bytes (numpy scalars are converted)."""
+    """Pack a message dataclass into msgpack bytes (numpy scalars are converted).
+
+    Raises EncodeError naming the field if a value is of the wrong kind, out of its range,
+    not one of its choices or too long: exactly what ``decode`` would refuse.
+    """
     out = {}
-    for name, kind, _ in _schema(type(msg)):
+    for name, kind, check in _schema(type(msg)):
         value = getattr(msg, name)
-        out[name] = kind(value)
+        try:
+            out[name] = check(name, kind(value))
+        except (DecodeError, TypeError, ValueError, OverflowError) as exc:
+            raise EncodeError(f"refusing to send {type(msg).__name__}.{name}={value!r}: {exc}") from None
     return msgpack.packb(out, use_bin_type=True)
 
 

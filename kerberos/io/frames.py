@@ -151,8 +151,9 @@ class FrameView:
 class FrameRing:
     """One camera's ring of ``n_slots`` frames in ``/dev/shm``; use create/attach."""
 
-    def __init__(self, name: str, mm: mmap.mmap, owner: bool) -> None:
+    def __init__(self, name: str, mm: mmap.mmap, owner: bool, inode: int = 0) -> None:
         hdr = struct.unpack_from(HEADER_FMT, mm, 0)
+        self._inode = inode
         _, _, self.n_slots, self.width, self.height, self.channels, code, _, _, _ = hdr
         self.name, self.owner, self._mm = name, owner, mm
         self.dtype = _CODE_DTYPES[code]
@@ -207,10 +208,11 @@ class FrameRing:
             os.pwrite(fd, header, 0)
             cls._publish(tmp, path)
             mm = mmap.mmap(fd, size)
+            inode = os.fstat(fd).st_ino
         finally:
             os.close(fd)
             tmp.unlink(missing_ok=True)
-        return cls(name, mm, owner=True)
+        return cls(name, mm, owner=True, inode=inode)
 
     @staticmethod
     def _publish(tmp: Path, path: Path) -> None:
@@ -253,9 +255,10 @@ class FrameRing:
                 raise FrameRingInvalid(f"frame ring {name!r}: size {size} B does not "
                                        "match its header")
             mm = mmap.mmap(fd, size, access=mmap.ACCESS_READ)
+            inode = os.fstat(fd).st_ino
         finally:
             os.close(fd)
-        return cls(name, mm, owner=False)
+        return cls(name, mm, owner=False, inode=inode)
 
     def close(self) -> None:
         """Unmap; the owner also unlinks the segment.  Readers never unlink."""
@@ -271,6 +274,13 @@ class FrameRing:
         except BufferError:
             # Views still held by the caller keep the mapping; it goes with them.
             log.debug("frame ring %s: views still alive, unmapping later", self.name)
+
+    def replaced(self) -> bool:
+        """True when the name now stands for another segment (its owner made it anew) or none."""
+        try:
+            return os.stat(SHM_DIR / self.name).st_ino != self._inode
+        except FileNotFoundError:
+            return True
 
     def unlink(self) -> None:
         """Remove the segment name (owner only); mapped readers keep their memory."""

@@ -4,6 +4,9 @@ Every topic has a message type, a kind and a priority:
 
 - ``sensor`` topics feed inboxes that keep only the newest samples (drop oldest);
 - ``command`` topics feed inboxes that keep order and count every drop;
+- ``device`` topics are a device's own signals (the simulator's clock and exposures): no
+  actor consumes them; the drivers behind an actor's ports and the runner's clock do;
+- ``liveliness`` keys are zenoh liveliness tokens, one per running actor;
 - priority and congestion control are zenoh's: sensors are dropped under congestion,
   commands block briefly rather than vanish.
 
@@ -24,15 +27,15 @@ _NAME = re.compile(r"^[a-z0-9_]+$")
 class Topic:
     name: str
     key: str  # template with {robot} (and {camera}/{actor} where present)
-    type: type
-    kind: str  # "sensor" | "command"
+    type: type | None  # None for liveliness tokens
+    kind: str  # "sensor" | "command" | "device" | "liveliness"
     priority: str  # "real_time" | "interactive_high" | "data_high" | "data" | "data_low" | "background"
     depth: int = 4  # inbox depth for subscribers
 
 
 TOPICS: dict[str, Topic] = {t.name: t for t in (
-    Topic("sim_clock", "kerberos/{robot}/sim/clock", m.SimClock, "sensor", "real_time", 1),
-    Topic("exposure", "kerberos/{robot}/sim/exposure/{camera}", m.Exposure, "sensor", "data_high", 2),
+    Topic("sim_clock", "kerberos/{robot}/sim/clock", m.SimClock, "device", "real_time", 1),
+    Topic("exposure", "kerberos/{robot}/sim/exposure/{camera}", m.Exposure, "device", "data_high", 2),
     Topic("frame", "kerberos/{robot}/camera/{camera}/frame", m.FrameRef, "sensor", "data_high", 2),
     Topic("ball_stereo", "kerberos/{robot}/vision/stereo/ball", m.BallObservation, "sensor", "data_high", 4),
     Topic("ball_fisheye", "kerberos/{robot}/vision/fisheye/ball", m.BallObservation, "sensor", "data_high", 4),
@@ -45,6 +48,7 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
     Topic("cmd_pan", "kerberos/{robot}/cmd/pan", m.PanCommand, "command", "real_time", 8),
     Topic("cmd_kick", "kerberos/{robot}/cmd/kick", m.KickCommand, "command", "real_time", 8),
     Topic("health", "kerberos/{robot}/health/{actor}", m.ActorHealth, "sensor", "data_low", 16),
+    Topic("alive", "kerberos/{robot}/alive/{actor}", None, "liveliness", "data_low"),
 )}
 
 

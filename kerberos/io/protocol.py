@@ -49,6 +49,7 @@ class MsgType(IntEnum):
     SET_WHEEL_SPEEDS = 0x10
     SET_PAN_TARGET = 0x11
     FIRE = 0x12
+    HOME_PAN = 0x13
     PONG = 0x81
     WHEEL_STATUS = 0x90
     PAN_STATUS = 0x91
@@ -344,17 +345,29 @@ class SetPanTarget(_Message):
 
 
 @dataclass(frozen=True, slots=True)
+class HomePan(_Message):
+    """HOME_PAN: drive to the home switch and count steps from zero again (after a miscount).
+
+    Answered with PAN_STATUS at once; ``homing`` stays set until the head is home.
+    """
+
+    TYPE: ClassVar[MsgType] = MsgType.HOME_PAN
+    _ST: ClassVar[struct.Struct] = struct.Struct("<")
+
+
+@dataclass(frozen=True, slots=True)
 class PanStatus(_Message):
     """PAN_STATUS: where the stepper is and where it is going."""
 
     TYPE: ClassVar[MsgType] = MsgType.PAN_STATUS
     _ST: ClassVar[struct.Struct] = struct.Struct("<IhhhB")
-    _FLAGS: ClassVar[tuple[str, ...]] = ("moving",)
+    _FLAGS: ClassVar[tuple[str, ...]] = ("moving", "homing")
     board_time_us: int
     position_steps: int
     target_steps: int
     speed_sps: int  # signed step rate now: the host needs it to follow the head between reports
     moving: bool
+    homing: bool = False
 
 
 FIRE_LEFT = 0x01
@@ -393,7 +406,7 @@ class KickerStatus(_Message):
 MESSAGES: dict[int, type[_Message]] = {
     cls.TYPE: cls
     for cls in (Ping, GetStatus, Pong, Nak, SetWheelSpeeds, WheelStatus, SetPanTarget,
-                PanStatus, Fire, KickerStatus)
+                HomePan, PanStatus, Fire, KickerStatus)
 }
 
 M = TypeVar("M", bound=_Message)

@@ -19,8 +19,10 @@ import tty
 from collections import Counter
 from typing import Callable, ClassVar, Protocol
 
+import numpy as np
+
 from kerberos.io.protocol import (
-    Fire, Frame, FrameParser, GetStatus, KickerStatus, MsgType, Nak, NakReason, PanStatus,
+    Fire, Frame, FrameParser, GetStatus, HomePan, KickerStatus, MsgType, Nak, NakReason, PanStatus,
     Ping, Pong, ProtocolError, SetPanTarget, SetWheelSpeeds, WheelStatus, encode_frame,
 )
 
@@ -257,28 +259,57 @@ class WheelBoard(SimBoard):
 
 
 class PanBoard(SimBoard):
-    """The stereo head's pan stepper; steps count from pan home."""
+    """The stereo head's pan stepper; steps count from pan home.
+
+    Like the seed's (7.1) it sometimes loses count: with probability ``miscount_rate`` per
+    SET_PAN_TARGET its step counter jumps by 20 to 60 steps, so it reports, and moves to,
+    angles off by that much until a HOME_PAN run (to the home switch, at top speed) zeroes it.
+    """
 
     BOARD_ID = b"KRB-PAN"
     device: PanDevice
+    MISCOUNT_STEPS = (20, 60)
 
     def __init__(self, master_fd: int, device: PanDevice, now_ns: Callable[[], int],
-                 latency_ns: int = 0) -> None:
+                 latency_ns: int = 0, miscount_rate: float = 0.0, seed: int = 0) -> None:
         super().__init__(master_fd, device, now_ns, latency_ns)
         self._handlers[MsgType.SET_PAN_TARGET] = self._on_set
+        self._handlers[MsgType.HOME_PAN] = self._on_home
+        self.miscount_rate = miscount_rate
+        self._rng = np.random.default_rng(seed)
+        self.offset_steps = 0  # the board's count minus the head's true steps
+        self.homing = False
+        self.miscounts = 0
+        self._top_sps = 0
 
     def _on_set(self, payload: bytes) -> PanStatus:
         cmd = SetPanTarget.decode(payload)
         if cmd.max_speed_sps == 0:
             raise _BadValue
         now = self.now_ns()
-        self.device.set_target_steps(cmd.target_steps, cmd.max_speed_sps, now + self.latency_ns)
+        self._top_sps = max(self._top_sps, cmd.max_speed_sps)
+        if self.miscount_rate and self._rng.random() < self.miscount_rate:
+            self.offset_steps += int(self._rng.choice((-1, 1)) * self._rng.integers(*self.MISCOUNT_STEPS))
+            self.miscounts += 1
+        if not self.homing:  # a homing run is not interrupted
+            self.device.set_target_steps(cmd.target_steps - self.offset_steps, cmd.max_speed_sps,
+                                         now + self.latency_ns)
+        return self._status(now)
+
+    def _on_home(self, payload: bytes) -> PanStatus:
+        HomePan.decode(payload)
+        now = self.now_ns()
+        self.homing = True
+        self.device.set_target_steps(0, self._top_sps or 0x7FFF, now + self.latency_ns)
         return self._status(now)
 
     def _status(self, now_ns: int) -> PanStatus:
         position, target = self.device.position_steps(), self.device.target_steps()
-        return PanStatus(self.board_time_us(now_ns), _i16(position), _i16(target),
-                         _i16(self.device.speed_sps()), position != target)
+        if self.homing and position == 0 == target and self.device.speed_sps() == 0:
+            self.homing, self.offset_steps = False, 0  # on the home switch: count from zero
+        off = self.offset_steps
+        return PanStatus(self.board_time_us(now_ns), _i16(position + off), _i16(target + off),
+                         _i16(self.device.speed_sps()), position != target, self.homing)
 
 
 class KickerBoard(SimBoard):

@@ -38,7 +38,9 @@ class MatchResult:
     stereo_errors: list = field(default_factory=list)  # (distance_m, error_m)
     fisheye_errors: list = field(default_factory=list)  # ball on the floor
     fisheye_air_errors: list = field(default_factory=list)  # ball in the air: the fisheye cannot range it
-    latencies_ms: list = field(default_factory=list)
+    latencies_ms: list = field(default_factory=list)  # lockstep: exposure to wheel command, wall time
+    command_latency: dict = field(default_factory=dict)  # realtime: per controller, capture to serial write
+    kicks_fired: int = 0
     lockstep_timeouts: int = 0
     situations: dict = field(default_factory=dict)
     health: dict = field(default_factory=dict)
@@ -56,7 +58,9 @@ class MatchResult:
             "frames": {cam: {"exposed": self.exposed[cam], "processed": self.processed[cam],
                              "dropped": max(0, self.exposed[cam] - self.processed[cam])}
                        for cam in ("left", "right", "fisheye")},
-            "latency_ms": _percentiles(self.latencies_ms, (50, 99)),
+            "latency_ms": self._latency(),
+            "command_latency_ms": self.command_latency, "kicks_fired": self.kicks_fired,
+            "commands_refused": sum(h.get("refused", 0) for h in self.health.values()),
             "clock": self.clock, "processes": self.processes, "seed": self.seed,
             "lockstep_timeouts": self.lockstep_timeouts, "situations": self.situations,
             "wall_s": round(self.wall_s, 2),
@@ -65,6 +69,15 @@ class MatchResult:
                           "on_target": s.on_target, "duration_s": round(s.duration_s, 3)} for s in self.shots],
             "health": self.health, "board_crc_errors": self.board_errors,
         }
+
+    def _latency(self) -> dict:
+        """Frame to command: the drive's capture-to-serial-write in realtime (measured by the
+        drive controller, per command); in lockstep the hall's exposure-to-wheel-command, wall."""
+        drive = self.command_latency.get("drive")
+        if self.clock == "realtime" and drive:
+            return {"p50": drive["p50"], "p99": drive["p99"], "n": drive["n"], "measured": "drive: capture to serial write"}
+        return {**_percentiles(self.latencies_ms, (50, 99)), "n": len(self.latencies_ms),
+                "measured": "hall: exposure to wheel command (wall)"}
 
     def write_json(self, path: Path) -> None:
         Path(path).write_text(json.dumps(self.summary(), indent=2))
@@ -105,7 +118,9 @@ def format_table(s: dict) -> str:
     for cam, f in s["frames"].items():
         rows.append((f"frames {cam} processed/dropped", f"{f['processed']} / {f['dropped']}"))
     lat = s["latency_ms"]
-    rows.append(("frame-to-command latency ms p50/p99 (wall)", f"{m(lat['p50'])} / {m(lat['p99'])}"))
+    rows.append((f"frame-to-command latency ms p50/p99 (n={lat['n']})", f"{m(lat['p50'])} / {m(lat['p99'])}"))
+    rows.append(("  measured", lat["measured"]))
+    rows.append(("kicks fired / commands refused", f"{s['kicks_fired']} / {s['commands_refused']}"))
     rows.append(("clock / processes", f"{s['clock']} / {'one per actor' if s['processes'] else 'one'}"))
     if s["lockstep_timeouts"]:
         rows.append(("lockstep timeouts", s["lockstep_timeouts"]))

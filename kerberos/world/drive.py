@@ -18,13 +18,10 @@ from kerberos.world.robot import RobotConfig
 
 @dataclass(frozen=True, slots=True)
 class DriveConfig:
-    start_x_m: float = -4.15  # where the keeper is put down: on the base line, goal centre
-    start_y_m: float = 0.0
-    start_theta_rad: float = math.pi / 2.0
+    """How the drive controller moves the keeper; the speed limit comes with each command."""
+
     accel_mps2: float = 2.8  # ramp below the grip limit so the wheels do not slip
     brake_mps2: float = 2.8
-    position_speed_mps: float = 1.0  # 'position' mode (seed: the planning algorithm's pace)
-    fast_speed_mps: float = 1.8  # 'fast' mode (seed: "as fast as possible")
     tolerance_m: float = 0.01
     heading_gain: float = 3.0
     lateral_gain: float = 3.0
@@ -49,6 +46,10 @@ class Odometer:
         self.v_mps = 0.0
         self.omega_radps = 0.0
         self._t_ns: int | None = None
+
+    def rebase(self) -> None:
+        """Forget the last tick counts (a reconnected board may count from anew); keep the pose."""
+        self._last = self._t_ns = None
 
     def update(self, ticks_left: int, ticks_right: int, t_ns: int) -> Pose:
         if self._last is None:
@@ -76,8 +77,8 @@ class BaseLineDrive:
         self._t_ns: int | None = None
 
     def wheel_speeds(self, pose: Pose, target_x_m: float, target_y_m: float, target_theta_rad: float,
-                     mode: str, now_ns: int) -> tuple[float, float]:
-        """(left, right) wheel speeds in m/s for this control step."""
+                     mode: str, max_speed_mps: float, now_ns: int) -> tuple[float, float]:
+        """(left, right) wheel speeds in m/s for this control step, at most ``max_speed_mps``."""
         dt = self._dt(now_ns)
         if mode == "stop":
             self._v_cmd = _approach(self._v_cmd, 0.0, self.cfg.brake_mps2 * dt)
@@ -86,8 +87,7 @@ class BaseLineDrive:
         ex, ey = target_x_m - pose.x_m, target_y_m - pose.y_m
         along = ex * c + ey * s  # error along the drive direction
         lateral = -ex * s + ey * c  # error to the left of the drive direction
-        vmax = self.cfg.fast_speed_mps if mode == "fast" else self.cfg.position_speed_mps
-        vmax = min(vmax, self.robot.max_wheel_speed_mps)
+        vmax = min(max_speed_mps, self.robot.max_wheel_speed_mps)
         v_goal = 0.0 if abs(along) < self.cfg.tolerance_m else math.copysign(
             min(vmax, math.sqrt(2.0 * self.cfg.brake_mps2 * abs(along))), along)
         self._v_cmd = _approach(self._v_cmd, v_goal, self.cfg.accel_mps2 * dt)

@@ -8,20 +8,20 @@ dropped and counted, never handed to an actor.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import MISSING, dataclass, field
 
 _BIG = 1e9
 _T_MAX = 2**63 - 1
 
 
-def rng(lo: float, hi: float):
+def rng(lo: float, hi: float, default=MISSING):
     """A dataclass field with a valid range, checked on decode."""
-    return field(metadata={"range": (lo, hi)})
+    return field(default=default, metadata={"range": (lo, hi)})
 
 
-def choice(*values: str):
+def choice(*values: str, default=MISSING):
     """A string field restricted to a set of values, checked on decode."""
-    return field(metadata={"choices": frozenset(values)})
+    return field(default=default, metadata={"choices": frozenset(values)})
 
 
 def flag():
@@ -52,7 +52,14 @@ def TIME():  # noqa: N802
 
 def SEQ():  # noqa: N802
     return rng(0, _T_MAX)
+
+
 CAMERAS = ("left", "right", "fisheye")
+
+
+def CAUSE_CAMERA(default=MISSING):  # noqa: N802
+    """The camera of the newest frame behind a result; "none" for a result no frame caused."""
+    return choice(*CAMERAS, "none", default=default)
 
 
 # --- simulator devices (seen only by kerberos.io sim drivers and the sim itself) ---------
@@ -105,6 +112,11 @@ class BallObservation:
     sigma_m: float = rng(0.0, 100.0)
     blob_area_px: int = rng(0, 10_000_000)
     disparity_px: float = rng(-10_000.0, 10_000.0)
+    # the newest frame this observation was made from and its capture time: set by the
+    # locator actor, which knows the frames (the pure locators leave "none")
+    cause_camera: str = CAUSE_CAMERA(default="none")
+    cause_seq: int = rng(0, _T_MAX, default=0)
+    cause_t_ns: int = rng(0, _T_MAX, default=0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -135,6 +147,7 @@ class PanState:
     target_rad: float = ANGLE()
     commanded_rad: float = ANGLE()
     moving: bool = flag()
+    homing: bool = flag()  # the board lost count and drives to its home switch: angle unknown
 
 
 @dataclass(frozen=True, slots=True)
@@ -170,6 +183,9 @@ class WorldState:
     self_theta_rad: float = ANGLE()
     self_v_mps: float = VEL()
     pan_rad: float = ANGLE()
+    cause_camera: str = CAUSE_CAMERA()  # the newest frame behind the observation this state is for
+    cause_seq: int = SEQ()
+    cause_t_ns: int = TIME()
 
 
 # --- decisions and commands -------------------------------------------------------------
@@ -188,6 +204,9 @@ class Decision:
     kick: str = choice("none", "left", "right", "both")
     pan_target_rad: float = ANGLE()
     drive_mode: str = choice("position", "fast", "stop")
+    cause_camera: str = CAUSE_CAMERA()
+    cause_seq: int = SEQ()
+    cause_t_ns: int = TIME()
 
 
 @dataclass(frozen=True, slots=True)
@@ -200,6 +219,9 @@ class DriveCommand:
     target_theta_rad: float = ANGLE()
     mode: str = choice("position", "fast", "stop")
     max_speed_mps: float = rng(0.0, 10.0)
+    cause_camera: str = CAUSE_CAMERA()  # the newest frame that caused this command (latency)
+    cause_seq: int = SEQ()
+    cause_t_ns: int = TIME()
 
 
 @dataclass(frozen=True, slots=True)
@@ -208,6 +230,9 @@ class PanCommand:
 
     t_ns: int = TIME()
     target_rad: float = ANGLE()
+    cause_camera: str = CAUSE_CAMERA()
+    cause_seq: int = SEQ()
+    cause_t_ns: int = TIME()
 
 
 @dataclass(frozen=True, slots=True)
@@ -217,19 +242,45 @@ class KickCommand:
     t_ns: int = TIME()
     kicker: str = choice("left", "right", "both")
     duration_ms: int = rng(1, 1000)
+    cause_camera: str = CAUSE_CAMERA()
+    cause_seq: int = SEQ()
+    cause_t_ns: int = TIME()
+
+
+ACTOR_STATES = ("starting", "running", "waiting_device", "restarting", "stopped")
+
+
+def COUNT():  # noqa: N802
+    return rng(0, 2**62)
 
 
 @dataclass(frozen=True, slots=True)
 class ActorHealth:
-    """Per-actor counters, published on a slow timer and on exit."""
+    """Per-actor counters and state, published on a slow timer and on exit.
+
+    ``state``: ``waiting_device`` while a device the actor reads is missing (named in
+    ``device``); ``restarting`` between a crash and the restart. ``refused`` counts messages
+    that broke the actor's invariants (refused at its edge, never raised). Latency is
+    capture-to-serial-write of the commands this actor carried out (controllers only;
+    0 samples elsewhere and in lockstep, where capture times are simulated).
+    """
 
     t_ns: int = TIME()
     actor: str = text()
-    handled: int = rng(0, 2**62)
-    dropped_bad: int = rng(0, 2**62)
-    dropped_overflow: int = rng(0, 2**62)
-    frames_torn: int = rng(0, 2**62)
-    errors: int = rng(0, 2**62)
+    state: str = choice(*ACTOR_STATES)
+    device: str = text(128)  # the device waited for, or "" when none is missing
+    handled: int = COUNT()
+    dropped_bad: int = COUNT()
+    dropped_overflow: int = COUNT()
+    refused: int = COUNT()
+    frames_torn: int = COUNT()
+    errors: int = COUNT()
+    device_losses: int = COUNT()
+    restarts: int = COUNT()
+    last_error: str = text(200)
+    latency_n: int = COUNT()
+    latency_p50_ms: float = rng(0.0, 1e6)
+    latency_p99_ms: float = rng(0.0, 1e6)
 
 
 ALL_MESSAGES = (SimClock, Exposure, FrameRef, BallObservation, Odometry, PanState, KickerState,

@@ -12,13 +12,20 @@ from dataclasses import dataclass
 
 from kerberos.world.messages import FrameRef
 
+PAIR_SLACK = 1.15  # the free-running cameras' captures drift by up to a frame plus jitter
+
 
 @dataclass
 class StereoPairer:
-    max_dt_ns: int = 45_000_000  # a frame period plus jitter
+    max_dt_ns: int  # at most this apart: a frame period plus jitter (``for_frame_period``)
     _left: FrameRef | None = None
     _right: FrameRef | None = None
     dropped: int = 0
+
+    @classmethod
+    def for_frame_period(cls, frame_period_ns: int) -> "StereoPairer":
+        """Pairs at most a frame period plus 15% of jitter apart."""
+        return cls(max_dt_ns=int(frame_period_ns * PAIR_SLACK))
 
     def add(self, ref: FrameRef) -> tuple[FrameRef, FrameRef] | None:
         """Take a frame reference; return (left, right) when a pair is complete."""

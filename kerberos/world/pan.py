@@ -14,6 +14,40 @@ from kerberos.world import stepper
 from kerberos.world.messages import PanState
 
 HISTORY = 16  # reports kept: a frame may be paired after newer reports arrived
+GLITCH_SLACK_STEPS = 4  # rounding and a step or two of timing between board and host
+
+
+class PanGlitchDetector:
+    """A reported stepper position the head cannot have reached is a miscount (seed 7.1).
+
+    Between two reports ``dt`` apart the head moves at most ``min(v_max dt, |v0| dt +
+    a dt^2 / 2)`` steps; a report further off means the board lost count. ``homing`` is
+    True from the detection until the board reports that its homing run is over.
+    """
+
+    def __init__(self, max_speed_sps: float, accel_sps2: float) -> None:
+        self.max_speed_sps, self.accel_sps2 = max_speed_sps, accel_sps2
+        self.reset()
+
+    def reset(self) -> None:
+        self._last: tuple[int, int, float] | None = None  # (t_ns, position, speed)
+        self.homing = False
+
+    def check(self, position_steps: int, speed_sps: float, board_homing: bool, t_ns: int) -> bool:
+        """Take one report; True when it is impossible (start homing now)."""
+        if self.homing:
+            self.homing = board_homing
+            self._last = None if board_homing else (t_ns, position_steps, speed_sps)
+            return False
+        last, self._last = self._last, (t_ns, position_steps, speed_sps)
+        if last is None or t_ns < last[0]:
+            return False
+        dt = (t_ns - last[0]) / 1e9
+        reach = min(self.max_speed_sps * dt, abs(last[2]) * dt + 0.5 * self.accel_sps2 * dt * dt)
+        if abs(position_steps - last[1]) > reach + GLITCH_SLACK_STEPS:
+            self.homing, self._last = True, None
+            return True
+        return False
 
 
 class PanTracker:
@@ -46,6 +80,12 @@ class PanTracker:
 
     def angle_at(self, t_ns: int) -> float:
         return self._at(t_ns)[0]
+
+    def homing_at(self, t_ns: int) -> bool:
+        """Was the head re-homing (its angle unknown) at ``t_ns``, by the reports around it?"""
+        before = self._report_before(t_ns)
+        after = next((s for s in self._states if s.t_ns > t_ns), None)
+        return bool((before is not None and before.homing) or (after is not None and after.homing))
 
     def rate_at(self, t_ns: int) -> float:
         """Pan rate (rad/s) at ``t_ns`` by the same profile."""

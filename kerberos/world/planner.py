@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
+from kerberos.world.drive import Pose
 from kerberos.world.field import FieldConfig
 from kerberos.world.geometry import wrap_angle
 from kerberos.world.messages import Decision, DriveCommand, KickCommand, PanCommand, WorldState
@@ -47,6 +48,14 @@ class PlannerConfig:
         for name in ("close_dist_m", "unknown_timeout_s", "kick_refire_s", "pan_no_move_deg"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"planner.{name} must be positive, got {getattr(self, name)}")
+
+
+def base_pose(field: FieldConfig, cfg: PlannerConfig) -> Pose:
+    """The base position (seed 6.1): the middle of the base line, sides parallel to the goal.
+
+    The keeper is put down here at kick-off; it is the one statement of the start pose.
+    """
+    return Pose(field.our_goal_line_x_m + cfg.base_line_dist_m, 0.0, HEADING_RAD)
 
 
 @dataclass(frozen=True, slots=True)
@@ -131,18 +140,20 @@ class Planner:
         pan = self._pan(v, state)
         speed = {"fast": self.robot.max_wheel_speed_mps, "position": self.cfg.position_speed_mps,
                  "stop": 0.0}[target.mode]
+        # every command says which frame caused it, for the latency measured where it is carried out
+        cause = dict(cause_camera=state.cause_camera, cause_seq=state.cause_seq, cause_t_ns=state.cause_t_ns)
         decision = Decision(
             t_ns=state.t_ns, obs_source=state.obs_source, obs_frame_seq=state.obs_frame_seq,
             situation=self.situation, target_x_m=target.x_m, target_y_m=target.y_m,
             intercept_t_s=min(target.intercept_t_s, 1000.0), kick=kick, pan_target_rad=pan,
-            drive_mode=target.mode)
+            drive_mode=target.mode, **cause)
         return PlannerOutput(
             decision=decision,
             drive=DriveCommand(t_ns=now_ns, target_x_m=target.x_m, target_y_m=target.y_m,
-                               target_theta_rad=HEADING_RAD, mode=target.mode, max_speed_mps=speed),
-            pan=PanCommand(t_ns=now_ns, target_rad=pan),
+                               target_theta_rad=HEADING_RAD, mode=target.mode, max_speed_mps=speed, **cause),
+            pan=PanCommand(t_ns=now_ns, target_rad=pan, **cause),
             kick=None if kick == "none" else KickCommand(
-                t_ns=now_ns, kicker=kick, duration_ms=self.cfg.kick_duration_ms))
+                t_ns=now_ns, kicker=kick, duration_ms=self.cfg.kick_duration_ms, **cause))
 
     def _view(self, state: WorldState, now_ns: int) -> View:
         if self._known_ns is None or state.ball_valid:

@@ -20,6 +20,7 @@ from kerberos.world.robot import RobotConfig
 from kerberos.world.ball_track import BallTrack, TrackConfig
 
 _NS = 1_000_000_000
+NO_CAUSE = ("none", 0, 0)  # (camera, seq, capture t_ns) of a state no frame caused
 _POS_LIMIT = 100.0  # WorldState position range
 _VEL_LIMIT = 50.0  # WorldState velocity range
 
@@ -37,7 +38,6 @@ class RPSConfig:
     odom_history_s: float = 1.0  # how far back observations can be placed on the keeper's path
     odom_max_extrapolation_s: float = 0.2  # past the newest odometry, dead-reckon this long at most
     self_ttl_s: float = 0.5  # odometry older than this: the keeper is lost
-    start_dist_m: float = 0.35  # pose before any odometry: this far in front of our goal centre
     track: TrackConfig = field(default_factory=TrackConfig)
 
     def __post_init__(self) -> None:
@@ -140,12 +140,12 @@ def _clamp(v: float, limit: float) -> float:
 class RPS:
     """The keeper's RPS (RGoalPS): feed it messages, read back ``WorldState``."""
 
-    def __init__(self, field: FieldConfig, robot: RobotConfig,
-                 cfg: RPSConfig = RPSConfig()) -> None:
+    def __init__(self, field: FieldConfig, robot: RobotConfig, cfg: RPSConfig,
+                 start_pose: tuple[float, float, float]) -> None:
+        """``start_pose`` (x_m, y_m, theta_rad): where the keeper is before any odometry."""
         self.field, self.robot, self.cfg = field, robot, cfg
         self.ball = RPSBall(cfg.ball_ttl_s, BallTrack(cfg.track, field.ball_radius_m))
-        start = (field.our_goal_line_x_m + cfg.start_dist_m, 0.0, math.pi / 2.0)
-        self.me = RPSSelf(start, cfg)
+        self.me = RPSSelf(tuple(start_pose), cfg)
         self.pan_rad = robot.pan_home_rad
         self.counts = {"used": 0, "unseen": 0, "overridden": 0, "untrusted": 0, "stale": 0}
 
@@ -161,12 +161,13 @@ class RPS:
         used = msg.seen and self._merge(msg)
         if not msg.seen:
             self.counts["unseen"] += 1
-        return self._publish(msg.t_ns, now_ns, msg.source, msg.frame_seq, observed=used)
+        cause = (msg.cause_camera, msg.cause_seq, msg.cause_t_ns)
+        return self._publish(msg.t_ns, now_ns, msg.source, msg.frame_seq, observed=used, cause=cause)
 
     def state(self, now_ns: int, obs_source: str = "none", obs_seq: int = 0) -> WorldState:
-        """The state at ``now_ns`` with the ball predicted (e.g. on a timer)."""
+        """The state at ``now_ns`` with the ball predicted (e.g. on a timer); no frame caused it."""
         self._self_update(now_ns)
-        return self._publish(now_ns, now_ns, obs_source, obs_seq, observed=False)
+        return self._publish(now_ns, now_ns, obs_source, obs_seq, observed=False, cause=NO_CAUSE)
 
     def _self_update(self, now_ns: int) -> None:
         """Throw away the ball once its TimeToLive is over (5.1.7); its track goes with it."""
@@ -221,7 +222,7 @@ class RPS:
         return True
 
     def _publish(self, t_ns: int, now_ns: int, obs_source: str, obs_seq: int,
-                 observed: bool) -> WorldState:
+                 observed: bool, cause: tuple[str, int, int]) -> WorldState:
         ball, valid = self.ball, self.ball.valid(now_ns)
         if valid and observed:
             source, xyz = ball.source, ball.xyz_m
@@ -241,4 +242,5 @@ class RPS:
             ball_moving=valid and ball.track.is_moving(),
             ball_ttl_s=_clamp(ball.ttl_s(now_ns), 100.0), ball_age_s=min(ball.age_s(now_ns), 1e6),
             self_x_m=_clamp(x, _POS_LIMIT), self_y_m=_clamp(y, _POS_LIMIT), self_theta_rad=th,
-            self_v_mps=_clamp(self.me.v_mps, _VEL_LIMIT), pan_rad=float(self.pan_rad))
+            self_v_mps=_clamp(self.me.v_mps, _VEL_LIMIT), pan_rad=float(self.pan_rad),
+            cause_camera=cause[0], cause_seq=cause[1], cause_t_ns=cause[2])

@@ -10,10 +10,14 @@ from kerberos import config
 from kerberos.actors.controllers import DriveController, PanController
 from kerberos.actors.grabber import Grabber
 from kerberos.io.cameras import CameraLost
+from kerberos.io.clock import LockstepClock
 from kerberos.io.frames import FrameRing
+from kerberos.io.serial_link import open_board
+from kerberos.stack.ports import BOARD_CLIENTS
 from kerberos.sim.boards import PanBoard, WheelBoard, open_pty_pair
 from kerberos.sim.keeper import SimKeeper
 from kerberos.world.messages import DriveCommand, PanCommand
+from tests.support.messages import NO_CAUSE
 
 
 class FlakyCamera:
@@ -22,46 +26,47 @@ class FlakyCamera:
     width_px, height_px = 32, 24
 
     def __init__(self) -> None:
-        self.calls, self.reopened = 0, 0
+        self.calls = 0
 
     async def read_into(self, out):
         self.calls += 1
-        await asyncio.sleep(0.005 if self.calls < 6 else 3600)  # a frame period, then no more frames
+        await asyncio.sleep(0.001)  # a frame period
         if self.calls == 3:
-            raise CameraLost("grabber card moved in its socket")
+            raise CameraLost("camera_left", "grabber card moved in its socket")
         out[:] = self.calls
         return self.calls * 40_000_000
 
-    async def reopen(self):
-        self.reopened += 1
-
-    async def close(self):
-        pass
-
 
 @pytest.mark.asyncio
-async def test_grabber_survives_a_camera_that_disappears(monkeypatch):
-    monkeypatch.setattr("kerberos.actors.grabber.REOPEN_BACKOFF_S", 0.01)
+async def test_grabber_keeps_its_ring_when_the_camera_is_lost_and_reopened():
     g = Grabber(config.load(), "left")
     g.device = FlakyCamera()
     g.ring = FrameRing.create(f"test-{uuid.uuid4().hex[:8]}", 32, 24, 3, n_slots=4)
     refs = []
     try:
+        with pytest.raises(CameraLost):  # the runner reopens the port and runs the source again
+            await g.run_source(None, refs.extend)
         task = asyncio.create_task(g.run_source(None, refs.extend))
-        for _ in range(500):
-            if len(refs) >= 4 or task.done():
-                break
-            await asyncio.sleep(0.01)
-        assert not task.done(), task.exception()
+        while len(refs) < 4:
+            await asyncio.sleep(0.002)
         task.cancel()
         await asyncio.gather(task, return_exceptions=True)
-        assert g.stats.errors == 1 and g.device.reopened == 1
         frames = [o.msg for o in refs[:4]]
         assert [f.t_ns for f in frames] == [40e6, 80e6, 160e6, 200e6]  # nothing half-written published
+        assert [f.seq for f in frames] == [1, 2, 3, 4]  # the slot begun for the lost frame was reused
         view = g.ring.read(frames[-1].seq, frames[-1].slot)
         assert view is not None and int(view.pixels[0, 0, 0]) == 5
     finally:
         g.ring.close()
+
+
+class Ctx:
+    def __init__(self, board):
+        self.ports = {"board": board}
+        self.clock = LockstepClock()
+
+    def port(self, name):
+        return self.ports[name]
 
 
 async def _controller(actor_cls, board_cls, keeper, port_field):
@@ -70,11 +75,8 @@ async def _controller(actor_cls, board_cls, keeper, port_field):
     board.start()
     cfg = config.load(None, {f"devices.{port_field}": slave})
     actor = actor_cls(cfg)
-
-    class Ctx:
-        pass
-
-    await actor.start(Ctx())
+    client = await open_board(BOARD_CLIENTS[actor.board_kind], slave)
+    await actor.start(Ctx(client))
     return actor, board
 
 
@@ -86,7 +88,7 @@ async def test_drive_controller_turns_commands_into_wheel_speeds_and_odometry():
         t, outs = 0, []
         for _ in range(60):
             cmd = DriveCommand(t_ns=t, target_x_m=-4.15, target_y_m=0.5, target_theta_rad=math.pi / 2,
-                               mode="fast", max_speed_mps=1.8)
+                               mode="fast", max_speed_mps=1.8, **NO_CAUSE)
             outs = await actor.on_message("cmd_drive", cmd, t)
             t += 20_000_000
             keeper.step(t)
@@ -95,8 +97,10 @@ async def test_drive_controller_turns_commands_into_wheel_speeds_and_odometry():
         assert actor.stats.errors == 0
     finally:
         await actor.stop()
+        await actor.board.close()
         board.close()
-    assert keeper.wheel_speeds_mps() == (0.0, 0.0) or board.rx_counts  # stop() left the wheels commanded to 0
+    keeper.step(t + 500_000_000)
+    assert keeper.wheel_speeds_mps() == (0.0, 0.0)  # stop() left the wheels commanded to 0
 
 
 @pytest.mark.asyncio
@@ -105,14 +109,15 @@ async def test_pan_controller_reports_the_head_and_the_commanded_target():
     actor, board = await _controller(PanController, PanBoard, keeper, "pan_port")
     r = actor.cfg.robot
     try:
-        out = await actor.on_message("cmd_pan", PanCommand(t_ns=0, target_rad=r.pan_home_rad + 0.5), 0)
+        out = await actor.on_message("cmd_pan", PanCommand(t_ns=0, target_rad=r.pan_home_rad + 0.5, **NO_CAUSE), 0)
         for k in range(1, 40):
             keeper.step(k * 10_000_000)
-        out = await actor.on_message("cmd_pan", PanCommand(t_ns=0, target_rad=r.pan_home_rad + 0.5), 400_000_000)
+        out = await actor.on_message("cmd_pan", PanCommand(t_ns=0, target_rad=r.pan_home_rad + 0.5, **NO_CAUSE), 400_000_000)
         state = out[0].msg
         assert state.angle_rad == pytest.approx(r.pan_home_rad + 0.5, abs=r.pan_rad_per_step())
         assert state.commanded_rad == pytest.approx(r.pan_home_rad + 0.5, abs=r.pan_rad_per_step())
-        assert not state.moving
+        assert not state.moving and not state.homing
     finally:
         await actor.stop()
+        await actor.board.close()
         board.close()

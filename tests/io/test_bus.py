@@ -7,8 +7,9 @@ import pytest
 
 from kerberos.io import keys
 from kerberos.io.bus import Bus, BusConfig, Inbox
-from kerberos.io.launch import free_tcp_endpoint
-from kerberos.world.messages import ActorHealth, DriveCommand, PanCommand, PanState
+from kerberos.io.bus import free_tcp_endpoint
+from kerberos.world.messages import PanCommand, PanState
+from tests.support.messages import NO_CAUSE, drive, health
 
 
 def test_keys_come_from_one_table():
@@ -23,10 +24,9 @@ def test_sensor_inbox_keeps_newest_command_inbox_keeps_order():
         inbox = Inbox()
         sensor, cmd = keys.TOPICS["pan_state"], keys.TOPICS["cmd_drive"]
         for i in range(sensor.depth + 3):
-            inbox.push(sensor, "k", PanState(t_ns=i, angle_rad=0.0, rate_radps=0.0, target_rad=0.0, commanded_rad=0.0, moving=False))
+            inbox.push(sensor, "k", PanState(t_ns=i, angle_rad=0.0, rate_radps=0.0, target_rad=0.0, commanded_rad=0.0, moving=False, homing=False))
         for i in range(cmd.depth + 2):
-            inbox.push(cmd, "c", DriveCommand(t_ns=i, target_x_m=0, target_y_m=0, target_theta_rad=0,
-                                              mode="stop", max_speed_mps=0))
+            inbox.push(cmd, "c", drive(t_ns=i))
         got = [await inbox.get() for _ in range(len(inbox))]
         pans = [m.t_ns for t, _, m in got if t == "pan_state"]
         cmds = [m.t_ns for t, _, m in got if t == "cmd_drive"]
@@ -50,17 +50,16 @@ async def test_two_sessions_exchange_typed_messages_and_drop_bad_payloads():
         probe = Inbox()
         b.subscribe("health", probe)
         for _ in range(100):  # until the peers are connected and the subscriptions known
-            a.publish("health", ActorHealth(t_ns=0, actor="probe", handled=0, dropped_bad=0, dropped_overflow=0,
-                                            frames_torn=0, errors=0), actor="probe")
+            a.publish("health", health("probe"), actor="probe")
             if len(probe):
                 break
             await asyncio.sleep(0.05)
         assert len(probe)
         a.put_raw(keys.key("cmd_pan", "t1"), b"\xc1 not msgpack")
         a.put_raw(keys.key("cmd_pan", "t1"), msgpack.packb({"t_ns": 1, "target_rad": "left"}))
-        a.publish("cmd_pan", PanCommand(t_ns=7, target_rad=-1.2))
+        a.publish("cmd_pan", PanCommand(t_ns=7, target_rad=-1.2, **NO_CAUSE))
         topic, key, msg = await asyncio.wait_for(inbox.get(), 5)
-        assert (topic, key, msg) == ("cmd_pan", "kerberos/t1/cmd/pan", PanCommand(t_ns=7, target_rad=-1.2))
+        assert (topic, key, msg) == ("cmd_pan", "kerberos/t1/cmd/pan", PanCommand(t_ns=7, target_rad=-1.2, **NO_CAUSE))
         for _ in range(50):  # raw puts travel at a lower priority than the publisher's
             if inbox.counters.dropped_bad == 2:
                 break
@@ -74,7 +73,7 @@ async def test_publishing_the_wrong_type_is_our_bug():
     a_cfg, _ = _pair()
     async with Bus(a_cfg) as a:
         with pytest.raises(TypeError):
-            a.publish("cmd_pan", PanState(t_ns=1, angle_rad=0, rate_radps=0, target_rad=0, commanded_rad=0, moving=True))
+            a.publish("cmd_pan", PanState(t_ns=1, angle_rad=0, rate_radps=0, target_rad=0, commanded_rad=0, moving=True, homing=False))
 
 
 def test_endpoint_syntax_is_checked():

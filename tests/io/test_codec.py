@@ -35,14 +35,30 @@ def test_round_trip(cls):
     assert codec.decode(cls, codec.encode(msg)) == msg
 
 
+CAUSE = dict(cause_camera="left", cause_seq=2, cause_t_ns=1)
+
+
 def test_numpy_scalars_are_packed_as_python_numbers():
-    msg = m.PanCommand(t_ns=np.int64(5), target_rad=np.float32(0.25))
-    assert codec.decode(m.PanCommand, codec.encode(msg)) == m.PanCommand(t_ns=5, target_rad=0.25)
+    msg = m.PanCommand(t_ns=np.int64(5), target_rad=np.float32(0.25), **CAUSE)
+    assert codec.decode(m.PanCommand, codec.encode(msg)) == m.PanCommand(t_ns=5, target_rad=0.25, **CAUSE)
 
 
 def test_unknown_keys_are_ignored():
-    raw = msgpack.packb({"t_ns": 3, "target_rad": 0.1, "future_field": [1, 2]})
-    assert codec.decode(m.PanCommand, raw) == m.PanCommand(t_ns=3, target_rad=0.1)
+    raw = msgpack.packb({"t_ns": 3, "target_rad": 0.1, "future_field": [1, 2], **CAUSE})
+    assert codec.decode(m.PanCommand, raw) == m.PanCommand(t_ns=3, target_rad=0.1, **CAUSE)
+
+
+@pytest.mark.parametrize("msg, words", [
+    (m.PanCommand(t_ns=1, target_rad=12.0, **CAUSE), "PanCommand.target_rad"),
+    (m.PanCommand(t_ns=-5, target_rad=0.0, **CAUSE), "PanCommand.t_ns"),
+    (m.PanCommand(t_ns=1, target_rad=float("inf"), **CAUSE), "not finite"),
+    (m.PanCommand(t_ns=1, target_rad=0.0, cause_camera="top", cause_seq=0, cause_t_ns=0), "cause_camera"),
+    (m.KickCommand(t_ns=1, kicker="left", duration_ms=5000, **CAUSE), "duration_ms"),
+    (m.PanCommand(t_ns="soon", target_rad=0.0, **CAUSE), "t_ns"),
+])
+def test_a_bad_value_is_refused_at_the_sender(msg, words):
+    with pytest.raises(codec.EncodeError, match=words):
+        codec.encode(msg)
 
 
 @pytest.mark.parametrize("payload, words", [

@@ -8,7 +8,8 @@ import cv2
 import pytest
 
 from kerberos import cli, config
-from kerberos.sim.match import Match
+from kerberos.sim.match import run_match
+from kerberos.stack.registry import ACTOR_NAMES
 from kerberos.sim.shots import load_scenario
 
 SCENARIO = {"shots": [
@@ -25,7 +26,7 @@ def robot_name() -> str:
 
 def play(overrides, scenario=SCENARIO):
     cfg = config.load(None, {"bus.robot": robot_name(), **overrides})
-    return asyncio.run(Match(cfg, load_scenario(scenario, cfg.field)).run()).summary()
+    return asyncio.run(run_match(cfg, load_scenario(scenario, cfg.field))).summary()
 
 
 def test_short_match_with_one_process_per_actor_saves_and_localises():
@@ -37,7 +38,7 @@ def test_short_match_with_one_process_per_actor_saves_and_localises():
     for cam in ("left", "right", "fisheye"):
         assert s["frames"][cam]["processed"] > 50
     assert s["latency_ms"]["p50"] > 0
-    assert set(s["health"]) == set(config.ACTORS)  # every actor process reported its counters
+    assert set(s["health"]) == set(ACTOR_NAMES)  # every actor process reported its counters
     assert all(h["dropped_bad"] == 0 for h in s["health"].values())
 
 

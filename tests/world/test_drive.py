@@ -21,11 +21,14 @@ def test_odometer_straight_and_turn():
     assert abs(wrap_angle(p.theta_rad - math.pi)) < 1e-2
 
 
+SPEED = {"fast": R.max_wheel_speed_mps, "position": 1.0}
+
+
 def _simulate(drive, pose, target_y, mode, steps=200, dt_ns=20_000_000):
     t = 0
     v = 0.0
     for _ in range(steps):
-        left, right = drive.wheel_speeds(pose, -4.15, target_y, math.pi / 2, mode, t)
+        left, right = drive.wheel_speeds(pose, -4.15, target_y, math.pi / 2, mode, SPEED[mode], t)
         v_new = (left + right) / 2
         assert abs(v_new - v) <= DriveConfig().accel_mps2 * dt_ns / 1e9 + 1e-9  # ramp held
         v = v_new
@@ -50,9 +53,18 @@ def test_drive_backwards_and_back_onto_line():
 
 def test_stop_mode_brakes():
     drive = BaseLineDrive(R, DriveConfig())
-    drive.wheel_speeds(Pose(0, 0, 0), 0, 5, 0, "fast", 0)
-    left, right = drive.wheel_speeds(Pose(0, 0, 0), 0, 5, 0, "stop", 20_000_000)
+    drive.wheel_speeds(Pose(0, 0, 0), 0, 5, 0, "fast", 1.8, 0)
+    left, right = drive.wheel_speeds(Pose(0, 0, 0), 0, 5, 0, "stop", 0.0, 20_000_000)
     assert left == right == 0.0
+
+
+def test_the_commands_speed_limit_is_kept():
+    drive = BaseLineDrive(R, DriveConfig())
+    top = 0.0
+    for k in range(100):
+        left, right = drive.wheel_speeds(Pose(0, 0, math.pi / 2), 0, 5, math.pi / 2, "position", 0.6, k * 20_000_000)
+        top = max(top, (left + right) / 2)
+    assert top == pytest.approx(0.6, abs=1e-9)
 
 
 def test_pan_steps_round_trip_and_stay_inside_the_pan_limits():

@@ -11,7 +11,7 @@ def ref(cam, seq, t_ms):
 
 
 def test_pairs_newest_left_and_right_within_a_frame():
-    p = StereoPairer(max_dt_ns=45_000_000)
+    p = StereoPairer.for_frame_period(40_000_000)
     assert p.add(ref("left", 1, 0)) is None
     assert p.add(ref("right", 1, 30)) == (ref("left", 1, 0), ref("right", 1, 30))
     assert p.add(ref("right", 2, 70)) is None
@@ -19,7 +19,7 @@ def test_pairs_newest_left_and_right_within_a_frame():
 
 
 def test_too_far_apart_drops_the_older():
-    p = StereoPairer(max_dt_ns=45_000_000)
+    p = StereoPairer.for_frame_period(40_000_000)
     p.add(ref("left", 1, 0))
     assert p.add(ref("right", 1, 100)) is None and p.dropped == 1
     assert p.add(ref("left", 2, 110)) == (ref("left", 2, 110), ref("right", 1, 100))
@@ -35,7 +35,7 @@ def test_stepper_profile_accelerates_cruises_and_stops_on_target():
 def test_pan_tracker_waits_out_the_latency_then_follows_the_new_target():
     t = PanTracker(home_rad=-math.pi / 2, max_speed_radps=6.0, accel_radps2=40.0, latency_s=0.04)
     assert t.angle_at(0) == -math.pi / 2
-    t.update(PanState(t_ns=0, angle_rad=0.0, rate_radps=0.0, target_rad=0.0, commanded_rad=1.0, moving=False))
+    t.update(PanState(t_ns=0, angle_rad=0.0, rate_radps=0.0, target_rad=0.0, commanded_rad=1.0, moving=False, homing=False))
     assert t.angle_at(40_000_000) == 0.0  # the command has not reached the stepper yet
     expect, _ = stepper.simulate(0.0, 0.0, 1.0, 0.06, 6.0, 40.0)
     assert abs(t.angle_at(100_000_000) - expect) < 1e-12 and t.rate_at(100_000_000) > 0
@@ -44,8 +44,8 @@ def test_pan_tracker_waits_out_the_latency_then_follows_the_new_target():
 
 def test_pan_tracker_answers_for_a_frame_older_than_the_newest_report():
     t = PanTracker(home_rad=0.0, max_speed_radps=6.0, accel_radps2=40.0, latency_s=0.0)
-    t.update(PanState(t_ns=0, angle_rad=0.0, rate_radps=0.0, target_rad=1.0, commanded_rad=1.0, moving=True))
+    t.update(PanState(t_ns=0, angle_rad=0.0, rate_radps=0.0, target_rad=1.0, commanded_rad=1.0, moving=True, homing=False))
     t.update(PanState(t_ns=100_000_000, angle_rad=0.2, rate_radps=4.0, target_rad=1.0, commanded_rad=1.0,
-                      moving=True))
+                      moving=True, homing=False))
     expect, _ = stepper.simulate(0.0, 0.0, 1.0, 0.05, 6.0, 40.0)
     assert abs(t.angle_at(50_000_000) - expect) < 1e-12  # from the report before the frame

@@ -26,7 +26,8 @@ def ws(t_ns=T0, ball=None, v=(0.0, 0.0), moving=None, me=(BASE_X, 0.0), pan=-mat
         ball_vx_mps=v[0], ball_vy_mps=v[1], ball_vz_mps=0.0,
         ball_moving=(v != (0.0, 0.0)) if moving is None else moving,
         ball_ttl_s=0.4 if valid else -1.0, ball_age_s=0.1, self_x_m=me[0], self_y_m=me[1],
-        self_theta_rad=math.pi / 2, self_v_mps=0.0, pan_rad=pan)
+        self_theta_rad=math.pi / 2, self_v_mps=0.0, pan_rad=pan,
+        cause_camera="left" if valid else "none", cause_seq=3, cause_t_ns=t_ns)
 
 
 def planner(**cfg):

@@ -7,12 +7,14 @@ import pytest
 from kerberos.world.field import FieldConfig
 from kerberos.world.messages import BallObservation, Odometry, PanState
 from kerberos.world.robot import RobotConfig
+from kerberos.world.planner import PlannerConfig, base_pose
 from kerberos.world.rps import RPS, RPSConfig
 
 MS = 1_000_000
 T0 = 10_000 * MS
 FIELD, ROBOT = FieldConfig(), RobotConfig()
-HOME = (-4.15, 0.0, math.pi / 2)
+_BASE = base_pose(FIELD, PlannerConfig())
+HOME = (_BASE.x_m, _BASE.y_m, _BASE.theta_rad)
 
 
 def odo(t_ns, x, y, theta=math.pi / 2, v=0.0, omega=0.0):
@@ -37,7 +39,7 @@ def unseen(source, t_ns, seq=0):
 
 
 def make_rps(**cfg):
-    rps = RPS(FIELD, ROBOT, RPSConfig(**cfg))
+    rps = RPS(FIELD, ROBOT, RPSConfig(**cfg), HOME)
     rps.on_odometry(odo(T0 - 100 * MS, *HOME[:2]))
     return rps
 
@@ -105,7 +107,7 @@ def test_weighted_merge_fuses_by_inverse_variance():
 
 
 def test_local_to_global_uses_the_pose_at_capture_time():
-    rps = RPS(FIELD, ROBOT)
+    rps = RPS(FIELD, ROBOT, RPSConfig(), HOME)
     rps.on_odometry(odo(T0, -4.15, -0.5, v=1.0))  # driving along field +y
     rps.on_odometry(odo(T0 + 100 * MS, -4.15, -0.4, v=1.0))
     rps.on_odometry(odo(T0 + 200 * MS, -4.15, -0.3, v=1.0))
@@ -124,7 +126,7 @@ def test_local_to_global_uses_the_pose_at_capture_time():
 
 
 def test_heading_interpolates_across_the_wrap():
-    rps = RPS(FIELD, ROBOT)
+    rps = RPS(FIELD, ROBOT, RPSConfig(), HOME)
     rps.on_odometry(odo(T0, 0.0, 0.0, theta=math.pi - 0.1))
     rps.on_odometry(odo(T0 + 100 * MS, 0.0, 0.0, theta=-math.pi + 0.1))
     assert abs(rps.me.pose_at(T0 + 50 * MS)[2]) == pytest.approx(math.pi)
@@ -133,7 +135,7 @@ def test_heading_interpolates_across_the_wrap():
 
 def test_world_state_carries_track_self_and_pan():
     rps = make_rps()
-    rps.on_pan(PanState(t_ns=T0, angle_rad=-1.2, rate_radps=0.0, target_rad=-1.2, commanded_rad=-1.2, moving=False))
+    rps.on_pan(PanState(t_ns=T0, angle_rad=-1.2, rate_radps=0.0, target_rad=-1.2, commanded_rad=-1.2, moving=False, homing=False))
     for i in range(6):
         t_ns = T0 + i * 33 * MS
         ws = rps.on_ball(obs("stereo", t_ns, -1.0 - 2.0 * i * 0.033, 0.5 + 1.0 * i * 0.033, seq=i),

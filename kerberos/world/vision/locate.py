@@ -20,7 +20,8 @@ from kerberos.world.vision.blobs import Blob, best_ball_blob, find_blobs, red_im
 from kerberos.world.vision.colors import ColorTable, mask_from_lut
 
 
-def _not_seen(source: str, t_ns: int, seq: int, bearing_rad: float = 0.0, area_px: int = 0) -> BallObservation:
+def not_seen(source: str, t_ns: int, seq: int, bearing_rad: float = 0.0, area_px: int = 0) -> BallObservation:
+    """An observation of a frame in which no ball was found (or that could not be used)."""
     return BallObservation(source=source, frame_seq=seq, t_ns=t_ns, seen=False, x_m=0.0, y_m=0.0, z_m=0.0,
                            distance_m=0.0, bearing_rad=bearing_rad, sigma_m=0.0, blob_area_px=area_px,
                            disparity_px=0.0)
@@ -37,7 +38,7 @@ class StereoBallLocator:
 
     def __init__(self, robot: RobotConfig, field: FieldConfig, table: ColorTable, *,
                  min_area_px: int = 6, min_roundness: float = 45.0, sigma_disp_px: float = 0.5,
-                 frame_period_ns: int = st.FRAME_PERIOD_NS, min_occlusion_px: float = 2.0,
+                 frame_period_ns: int, min_occlusion_px: float = 2.0,
                  size_ratio: tuple[float, float] = (0.4, 2.5),
                  max_ray_gap_m: float = 0.02, max_ray_gap_rel: float = 0.01,
                  max_pan_rate_radps: float = 2.0, sync_free_ns: int = 5_000_000) -> None:
@@ -81,11 +82,11 @@ class StereoBallLocator:
         prev = self._prev_right
         self._prev_right = None
         if blob_r is None or blob_l is None:
-            return _not_seen("stereo", left_t_ns, seq)
+            return not_seen("stereo", left_t_ns, seq)
         if _cut_by_border(blob_l, left.shape) or _cut_by_border(blob_r, right.shape):
             # a ball cut by the image border has no trustworthy centre of mass; the seed's
             # correction (eq. 10) models occlusion by objects, and the fisheye sees it anyway
-            return _not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
+            return not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
         rl = st.rectify_blob(blob_l, self.rig.left, self._R1, self._P1)
         rr = st.rectify_blob(blob_r, self.rig.right, self._R2, self._P2)
         # widths within a pixel or two (or a fifth of the ball, for blur and noise) are no occlusion
@@ -94,15 +95,15 @@ class StereoBallLocator:
         ray_r = self._ray(u_right, rr.v_px, self._Pinv2, self._R2, self._T_head_right, pan_right_rad)
         self._prev_right = (right_t_ns, *ray_r)
         if abs(pan_rate_radps) > self.max_pan_rate_radps:
-            return _not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
+            return not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
         synced = prev is not None and 0 < right_t_ns - prev[0] < self.max_gap_ns
         if not synced and abs(right_t_ns - left_t_ns) > self.sync_free_ns:
-            return _not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
+            return not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
         o_r, d_r = st.interpolate_ray(left_t_ns, prev, self._prev_right, self.max_gap_ns)
         o_l, d_l = self._ray(rl.u_px, rl.v_px, self._Pinv1, self._R1, self._T_head_left, pan_left_rad)
         p, gap = st.closest_point(o_l, d_l, o_r, d_r)
         if p is None:
-            return _not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
+            return not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
         head = self.robot.T_robot_head(pan_left_rad)[:3, 3]
         dist = float(np.linalg.norm(p - head))
         # the same ball gives rays that meet; a blob far too big or small for its distance is not the ball
@@ -111,7 +112,7 @@ class StereoBallLocator:
         lo, hi = self.size_ratio
         if (dist > self.max_range_m or gap > self.max_gap_m + self.max_gap_rel * dist
                 or not lo * expected_px <= seen_px <= hi * expected_px):
-            return _not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
+            return not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
         x, y, z = (float(c) for c in p)
         depth = float(d_l @ (p - o_l))  # along the left ray: what the disparity measures
         sigma = st.disparity_sigma_m(depth, self.f_px, self.baseline_m, self.sigma_disp_px)
@@ -184,13 +185,13 @@ class FisheyeBallLocator:
         is known: the result is not seen, with ``bearing_rad`` set."""
         blob = self.ball_blob(img)
         if blob is None:
-            return _not_seen("fisheye", t_ns, seq)
+            return not_seen("fisheye", t_ns, seq)
         fix = fe.fisheye_fix(self.model, self.T_robot_cam, blob.cx_px, blob.cy_px,
                              self.field.ball_radius_m, self.max_range_m)
         if fix is None or (fix.on_ground and self._in_body(fix.x_m, fix.y_m)):
-            return _not_seen("fisheye", t_ns, seq, area_px=blob.area_px)
+            return not_seen("fisheye", t_ns, seq, area_px=blob.area_px)
         if not fix.on_ground:
-            return _not_seen("fisheye", t_ns, seq, bearing_rad=fix.bearing_rad, area_px=blob.area_px)
+            return not_seen("fisheye", t_ns, seq, bearing_rad=fix.bearing_rad, area_px=blob.area_px)
         sigma = self.sigma_px * float(self.metres_per_px[int(round(blob.cy_px)), int(round(blob.cx_px))])
         return BallObservation(source="fisheye", frame_seq=seq, t_ns=t_ns, seen=True, x_m=fix.x_m, y_m=fix.y_m,
                                z_m=self.field.ball_radius_m, distance_m=fix.range_m, bearing_rad=fix.bearing_rad,

@@ -23,7 +23,6 @@ from kerberos.world import geometry as g
 from kerberos.world.cameras import PinholeModel, StereoRig
 from kerberos.world.vision.blobs import Blob
 
-FRAME_PERIOD_NS = 40_000_000  # 25 Hz frame grabbers (seed 4.3.5)
 _UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 1e-10)
 
 
@@ -69,7 +68,7 @@ def rectify_blob(blob: Blob, camera: PinholeModel, R: np.ndarray, P: np.ndarray)
 
 def interpolate_ray(t_target_ns: int, prev: tuple[int, np.ndarray, np.ndarray] | None,
                     cur: tuple[int, np.ndarray, np.ndarray],
-                    max_gap_ns: int = 2 * FRAME_PERIOD_NS) -> tuple[np.ndarray, np.ndarray]:
+                    max_gap_ns: int) -> tuple[np.ndarray, np.ndarray]:
     """Move a camera ray (origin, unit direction) linearly to another capture time (seed 4.3.2).
 
     ``prev`` and ``cur`` are (t_ns, origin (3,), direction (3,)) of two successive right-camera

@@ -7,15 +7,18 @@ import pytest
 from kerberos.world import geometry as g
 from kerberos.world.field import NOMINAL_BGR, Color
 from kerberos.world.vision.locate import FisheyeBallLocator, StereoBallLocator
+from kerberos.config import VisionConfig
 
 from .scenes import draw_ball, field_image, fisheye_image, stereo_pair
+
+PERIOD_NS = VisionConfig().frame_period_ns
 
 MS = 1_000_000
 
 
 @pytest.fixture()
 def stereo(robot, field, table):
-    return StereoBallLocator(robot, field, table)
+    return StereoBallLocator(robot, field, table, frame_period_ns=PERIOD_NS)
 
 
 @pytest.fixture(scope="module")
@@ -73,7 +76,7 @@ def test_stereo_uses_each_camera_s_own_pan_angle(robot, stereo):
     _, right = stereo_pair(robot, p, pan_r)
     good = stereo.locate(left, 0, right, 0, pan_l, pan_r, seq=1)
     assert good.seen and _err(good, p) < 0.02 * 2.6
-    naive = StereoBallLocator(robot, stereo.field, stereo_table(stereo)).locate(left, 0, right, 0, pan_l, pan_l, seq=1)
+    naive = StereoBallLocator(robot, stereo.field, stereo_table(stereo), frame_period_ns=PERIOD_NS).locate(left, 0, right, 0, pan_l, pan_l, seq=1)
     assert not naive.seen or _err(naive, p) > 5 * _err(good, p)
 
 
@@ -102,8 +105,8 @@ def test_stereo_synchronises_the_right_image_to_the_left_capture(robot, field, t
     pan = robot.pan_home_rad
     def at(t_s):
         return (-0.5 + 1.5 * t_s, -2.5, 0.11)
-    synced = StereoBallLocator(robot, field, table)
-    unsynced = StereoBallLocator(robot, field, table)
+    synced = StereoBallLocator(robot, field, table, frame_period_ns=PERIOD_NS)
+    unsynced = StereoBallLocator(robot, field, table, frame_period_ns=PERIOD_NS)
     for k in range(3):
         t_left, t_right = 0.02 + 0.04 * k, 0.04 * k
         left, _ = stereo_pair(robot, at(t_left), pan)
@@ -162,7 +165,7 @@ def test_stereo_and_fisheye_on_rendered_frames(robot, field, table, fisheye):
     from kerberos.sim.scene import Scene
 
     renderer = Renderer(field, robot, seed=5)
-    stereo = StereoBallLocator(robot, field, table)
+    stereo = StereoBallLocator(robot, field, table, frame_period_ns=PERIOD_NS)
     keeper, pan = (-4.2, 0.3, math.pi / 2), robot.pan_home_rad
     T_robot_field = g.invert(g.field_from_robot(*keeper))
     left, right = np.empty((240, 320, 3), np.uint8), np.empty((240, 320, 3), np.uint8)

@@ -8,7 +8,11 @@ from kerberos.world import geometry as g
 from kerberos.world.cameras import PinholeModel, StereoRig
 from kerberos.world.vision import stereo as st
 from kerberos.world.vision.blobs import Blob, find_blobs
+from kerberos.config import VisionConfig
 
+
+PERIOD_NS = VisionConfig().frame_period_ns
+GAP = 2 * PERIOD_NS
 
 def _point_blob(u, v, half=3):
     return Blob(50, float(u), float(v), int(u) - half, int(v) - half, int(u) + half, int(v) + half, 90.0)
@@ -69,14 +73,14 @@ def test_interpolate_ray_moves_the_right_ray_to_the_left_capture_time():
     o = np.zeros(3)
     d0, d1 = np.array([1.0, 0.0, 0.0]), np.array([1.0, 0.1, 0.0]) / math.hypot(1.0, 0.1)
     prev, cur = (0, o, d0), (40_000_000, o + [0.0, 0.01, 0.0], d1)
-    oo, dd = st.interpolate_ray(20_000_000, prev, cur)
+    oo, dd = st.interpolate_ray(20_000_000, prev, cur, GAP)
     assert oo == pytest.approx([0.0, 0.005, 0.0]) and np.linalg.norm(dd) == pytest.approx(1.0)
     assert math.atan2(dd[1], dd[0]) == pytest.approx(math.atan2(0.05, 1.0), abs=2e-3)
     # never more than one frame interval away from the newest ray
-    far, _ = st.interpolate_ray(400_000_000, prev, cur)
+    far, _ = st.interpolate_ray(400_000_000, prev, cur, GAP)
     assert far == pytest.approx([0.0, 0.02, 0.0])
-    assert st.interpolate_ray(20_000_000, None, cur)[0] is cur[1]
-    assert st.interpolate_ray(20_000_000, (-50_000_000, o, d0), cur)[0] is cur[1]  # too old
+    assert st.interpolate_ray(20_000_000, None, cur, GAP)[0] is cur[1]
+    assert st.interpolate_ray(20_000_000, (-50_000_000, o, d0), cur, GAP)[0] is cur[1]  # too old
 
 
 def test_closest_point_of_two_rays_and_rays_that_do_not_meet():
@@ -93,7 +97,7 @@ def test_ray_intersection_agrees_with_the_seeds_rectified_equation_8(robot):
     from kerberos.world.vision.locate import StereoBallLocator
     from kerberos.world.vision.colors import ColorTable
     from kerberos.world.field import FieldConfig
-    loc = StereoBallLocator(robot, FieldConfig(), ColorTable.from_hsv())
+    loc = StereoBallLocator(robot, FieldConfig(), ColorTable.from_hsv(), frame_period_ns=PERIOD_NS)
     rig, rect = loc.rig, loc.rig.rectification()
     p_head = np.array([3.0, 0.4, -0.3])
     pix = [m.project(g.apply(g.invert(T), p_head[None])) for m, T in

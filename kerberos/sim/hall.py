@@ -1,0 +1,123 @@
+"""The simulated hall as devices: its world, its cameras' sensor rings, its boards on ptys.
+
+The hall owns the far ends of the robot's devices only: it renders each camera frame into
+the camera's sensor ring (``kerberos-<robot>-sim_<camera>``, like a driver's DMA buffers)
+and announces it with an ``Exposure``; its wheel, pan and kicker boards answer the real
+serial protocol on pty pairs. ``stack_config()`` is the deploy config that names those
+devices for the stack: the same stack as on the robot, which knows nothing of the hall.
+
+Its zenoh session is a router the stack connects to; in a simulated match it is the only
+session that puts on the simulator's keys (clock, exposures).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+
+import numpy as np
+
+from kerberos.io.bus import Bus, free_tcp_endpoint
+from kerberos.io.frames import FrameRing, cleanup_stale, ring_name
+from kerberos.sim.boards import KickerBoard, PanBoard, WheelBoard, open_pty_pair
+from kerberos.sim.keeper import SimKeeper
+from kerberos.sim.render import Renderer
+from kerberos.sim.scene import RobotBox
+from kerberos.sim.world import SimWorld
+from kerberos.world.field import Color
+from kerberos.world.messages import Exposure, SimClock
+from kerberos.world.planner import base_pose
+
+log = logging.getLogger(__name__)
+
+T0_NS = 1_000_000_000  # lockstep time starts at 1 s (0 would look like "never")
+CAMERAS = ("left", "right", "fisheye")
+SENSOR_SLOTS = 4
+
+
+class Hall:
+    """The simulated world and its devices; ``open()`` before use, ``close()`` always."""
+
+    def __init__(self, cfg, lockstep: bool) -> None:
+        self.cfg, self.lockstep = cfg, lockstep
+        self.rng = np.random.default_rng(cfg.sim.seed)
+        self.t0_ns = T0_NS if lockstep else time.monotonic_ns()
+        c = cfg
+        start = base_pose(c.field, c.planner)  # the referee puts the keeper on its base position
+        self.keeper = SimKeeper(c.robot, c.field, (start.x_m, start.y_m, start.theta_rad), self.t0_ns)
+        # opponents stand on the flanks of our half: in the cameras' view, out of most shooting lanes
+        opp = tuple(RobotBox(float(self.rng.uniform(-1.0, 2.0)),
+                             float(self.rng.choice((-1.0, 1.0)) * self.rng.uniform(1.0, 2.1)),
+                             float(self.rng.uniform(-np.pi, np.pi)), marker=Color.MAGENTA)
+                    for _ in range(c.sim.opponents))
+        self.world = SimWorld(c.field, c.robot, self.keeper, self.t0_ns, int(c.sim.physics_dt_ms * 1e6), opp)
+        self.renderer = Renderer(c.field, c.robot, seed=c.sim.seed, noise_sigma=c.sim.noise_sigma)
+        self.endpoint = c.bus.listen[0] if c.bus.listen else free_tcp_endpoint()
+        self.bus = Bus(dataclasses.replace(c.bus, listen=(self.endpoint, *c.bus.listen[1:]), mode="router"))
+        self.sensors: dict[str, FrameRing] = {}
+        self.boards: dict = {}
+        self.ports: dict[str, str] = {}
+        self.exposed = {cam: 0 for cam in CAMERAS}
+
+    # --- life ---------------------------------------------------------------------------
+
+    def open(self) -> None:
+        """Create the sensor rings and the boards' ptys, open the router (inside the loop)."""
+        c, r = self.cfg, self.cfg.robot
+        for name in cleanup_stale(prefix=f"kerberos-{c.bus.robot}-"):  # left by a crashed run
+            log.warning("removed stale frame ring %s", name)
+        sizes = {"left": (r.stereo_width_px, r.stereo_height_px), "right": (r.stereo_width_px, r.stereo_height_px),
+                 "fisheye": (r.fisheye_size_px, r.fisheye_size_px)}
+        for cam, (w, h) in sizes.items():
+            self.sensors[cam] = FrameRing.create(ring_name(c.bus.robot, f"sim_{cam}"), w, h, 3, n_slots=SENSOR_SLOTS)
+        latency = int(c.sim.latency_ms * 1e6) if self.lockstep else 0
+        now = (lambda: self.world.t_ns) if self.lockstep else self._realtime_now
+        extra = {"pan": {"miscount_rate": c.sim.pan_miscount_rate, "seed": c.sim.seed}}
+        for name, cls in (("wheel", WheelBoard), ("pan", PanBoard), ("kicker", KickerBoard)):
+            master, slave = open_pty_pair()
+            self.boards[name] = cls(master, self.keeper, now, latency, **extra.get(name, {}))
+            self.ports[f"{name}_port"] = slave
+        self.world.board_ticks = [b.tick for b in self.boards.values()]
+        self.bus.open()
+        for b in self.boards.values():
+            b.start()
+
+    def close(self) -> None:
+        for b in self.boards.values():
+            b.close()
+        for ring in self.sensors.values():
+            ring.close()
+        self.bus.close()
+
+    def stack_config(self):
+        """The deploy config for the stack on this hall's devices (a realtime or lockstep match)."""
+        c = self.cfg
+        return dataclasses.replace(
+            c, devices=dataclasses.replace(c.devices, camera_left="sim", camera_right="sim", camera_fisheye="sim",
+                                           **self.ports),
+            vision=dataclasses.replace(c.vision, pan_latency_ms=c.sim.latency_ms if self.lockstep else 0.0),
+            bus=dataclasses.replace(c.bus, listen=(), connect=(self.endpoint,), mode="client"))
+
+    def _realtime_now(self) -> int:
+        """Realtime: a board answers with the world as it is now, not as of the last capture."""
+        self.world.advance_to(time.monotonic_ns())
+        return self.world.t_ns
+
+    # --- cameras ------------------------------------------------------------------------
+
+    def publish_clock(self, t_ns: int) -> None:
+        self.bus.publish("sim_clock", SimClock(t_ns=t_ns))
+
+    def expose(self, cam: str, t_ns: int) -> None:
+        """Render camera ``cam`` at the world's present moment into its sensor ring, announce it."""
+        ring = self.sensors[cam]
+        seq, _, view = ring.begin_write()
+        scene = self.world.scene()
+        if cam == "fisheye":
+            self.renderer.render_fisheye(scene, view)
+        else:
+            self.renderer.render_stereo(cam, scene, self.keeper.pan_rad(), self.keeper.pan_rate_radps(), view)
+        ring.commit(seq, t_ns)
+        self.exposed[cam] += 1
+        self.bus.publish("exposure", Exposure(camera=cam, seq=seq, t_ns=t_ns), camera=cam)
