@@ -2,6 +2,7 @@
 
 import os
 import socket
+import threading
 
 import pytest
 
@@ -119,6 +120,18 @@ def test_fake_socket_reports_what_never_arrived(fake_notify):
         fake_notify.wait_for("READY", "1", timeout_s=0.2)
     with pytest.raises(AssertionError, match="0 of 2 WATCHDOG"):
         fake_notify.wait_for_count("WATCHDOG", 2, timeout_s=0.1)
+
+
+def test_fake_socket_notices_pings_that_should_have_stopped(fake_notify):
+    n = Notifier.from_environ(fake_notify.environ())
+    fake_notify.expect_none("WATCHDOG", for_s=0.05)  # silence: passes
+    n.status("frozen")
+    fake_notify.expect_none("WATCHDOG", for_s=0.05)  # other keys do not count
+    timer = threading.Timer(0.05, n.watchdog)
+    timer.start()
+    with pytest.raises(AssertionError, match="WATCHDOG arrived"):
+        fake_notify.expect_none("WATCHDOG", for_s=5.0)
+    timer.join()
 
 
 def test_fake_socket_environ_is_what_systemd_sets(fake_notify):

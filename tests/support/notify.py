@@ -9,8 +9,10 @@ test can ask what was sent, when, and by which process::
         env = fake.environ(watchdog_sec=3.0)        # NOTIFY_SOCKET, WATCHDOG_USEC
         ...start the daemon with env...
         fake.wait_for("READY")
-        pings = fake.times("WATCHDOG")              # receive times, in order
-        fake.wait_for_count("WATCHDOG", 3)           # periodic pings...
+        fake.wait_for_count("WATCHDOG", 3)          # periodic pings...
+        times = fake.times("WATCHDOG")              # ...their receive times, in order
+        ...freeze the control loop...
+        fake.expect_none("WATCHDOG", for_s=3.0)     # ...and they stop
         fake.wait_for("STOPPING", timeout_s=5)
 
 The pytest fixture ``fake_notify`` (tests/io/conftest.py) gives one bound in ``tmp_path``.
@@ -125,6 +127,18 @@ class FakeNotifySocket:
         if len(got) < count:
             raise AssertionError(f"{len(got)} of {count} {key} messages on {self.address} within {timeout_s} s")
         return got
+
+    def expect_none(self, key: str, for_s: float) -> None:
+        """Wait ``for_s`` and raise AssertionError if a message assigning ``key`` arrives meanwhile.
+
+        For "the pings stop": freeze the loop, then ``expect_none("WATCHDOG", 2 * period)``.
+        """
+        start = time.monotonic()
+        with self._lock:
+            self._lock.wait_for(lambda: any(key in m.fields and m.t_s > start for m in self._messages), for_s)
+        late = [m for m in self.with_key(key) if m.t_s > start]
+        if late:
+            raise AssertionError(f"{key} arrived {late[0].t_s - start:.3f} s into a {for_s} s silence")
 
     def close(self) -> None:
         self._stop.set()
