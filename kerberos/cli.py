@@ -13,8 +13,11 @@ import logging
 import sys
 from pathlib import Path
 
-from kerberos.errors import UserError
 from kerberos.stack.signals import install_early_handlers, run_command
+
+install_early_handlers()  # first: a SIGTERM during the imports below is a quiet stop too
+
+from kerberos.errors import UserError  # noqa: E402
 
 
 class _Parser(argparse.ArgumentParser):

@@ -13,11 +13,13 @@ wall-clock read is ``last_rx_wall_ns``, which the simulator uses to measure late
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import os
+import threading
 import time
 import tty
 from collections import Counter
-from typing import Callable, ClassVar, Protocol
+from typing import Callable, ClassVar, ContextManager, Protocol
 
 import numpy as np
 
@@ -99,8 +101,9 @@ class SimBoard:
     BOARD_ID: ClassVar[bytes] = b"KRB-SIM"
 
     def __init__(self, master_fd: int, device: object, now_ns: Callable[[], int],
-                 latency_ns: int = 0) -> None:
+                 latency_ns: int = 0, lock: ContextManager | None = None) -> None:
         self.fd = master_fd
+        self.lock = lock or contextlib.nullcontext()  # held while a request touches the device
         self.device = device
         self.now_ns = now_ns
         self.latency_ns = latency_ns
@@ -170,8 +173,9 @@ class SimBoard:
             self._stop_reading()
             return
         wall_ns = time.monotonic_ns()
-        for frame in self.parser.feed(data):
-            self._receive(frame, wall_ns)
+        with self.lock:
+            for frame in self.parser.feed(data):
+                self._receive(frame, wall_ns)
 
     def _receive(self, frame: Frame, wall_ns: int) -> None:
         self.last_rx_wall_ns = wall_ns
@@ -225,8 +229,8 @@ class WheelBoard(SimBoard):
     device: WheelDevice
 
     def __init__(self, master_fd: int, device: WheelDevice, now_ns: Callable[[], int],
-                 latency_ns: int = 0, watchdog_ns: int = WHEEL_WATCHDOG_NS) -> None:
-        super().__init__(master_fd, device, now_ns, latency_ns)
+                 latency_ns: int = 0, watchdog_ns: int = WHEEL_WATCHDOG_NS, lock: ContextManager | None = None) -> None:
+        super().__init__(master_fd, device, now_ns, latency_ns, lock)
         self._handlers[MsgType.SET_WHEEL_SPEEDS] = self._on_set
         self.watchdog_ns = watchdog_ns
         self.watchdog_tripped = False
@@ -271,8 +275,9 @@ class PanBoard(SimBoard):
     MISCOUNT_STEPS = (20, 60)
 
     def __init__(self, master_fd: int, device: PanDevice, now_ns: Callable[[], int],
-                 latency_ns: int = 0, miscount_rate: float = 0.0, seed: int = 0) -> None:
-        super().__init__(master_fd, device, now_ns, latency_ns)
+                 latency_ns: int = 0, miscount_rate: float = 0.0, seed: int = 0,
+                 lock: ContextManager | None = None) -> None:
+        super().__init__(master_fd, device, now_ns, latency_ns, lock)
         self._handlers[MsgType.SET_PAN_TARGET] = self._on_set
         self._handlers[MsgType.HOME_PAN] = self._on_home
         self.miscount_rate = miscount_rate
@@ -320,8 +325,8 @@ class KickerBoard(SimBoard):
 
     def __init__(self, master_fd: int, device: KickerDevice, now_ns: Callable[[], int],
                  latency_ns: int = 0, min_pressure_bar: float = KICK_MIN_PRESSURE_BAR,
-                 recharge_ms: int = KICK_RECHARGE_MS) -> None:
-        super().__init__(master_fd, device, now_ns, latency_ns)
+                 recharge_ms: int = KICK_RECHARGE_MS, lock: ContextManager | None = None) -> None:
+        super().__init__(master_fd, device, now_ns, latency_ns, lock)
         self._handlers[MsgType.FIRE] = self._on_fire
         self.min_pressure_bar = min_pressure_bar
         self.recharge_ns = recharge_ms * 1_000_000
@@ -343,3 +348,32 @@ class KickerBoard(SimBoard):
         ready = pressure >= self.min_pressure_bar and now_ns >= self._busy_until_ns
         return KickerStatus(self.board_time_us(now_ns), _sat(pressure * 100.0, 0, 0xFFFF),
                             _sat(self.device.kicks_fired(), 0, 0xFFFF), ready, refused)
+
+
+class BoardThread:
+    """Serves boards on a thread of their own, as real boards are processors of their own.
+
+    In realtime the hall renders frames on its event loop; a board served there would answer
+    only between two renderings, milliseconds late. On this thread's loop it answers at once;
+    the boards' ``lock`` (the hall's world lock) keeps it from stepping the world while the
+    hall does. ``wait_rx`` is for lockstep only (boards on the hall's loop).
+    """
+
+    def __init__(self, boards: list[SimBoard]) -> None:
+        self.boards = boards
+        self._loop = asyncio.new_event_loop()
+        self._thread = threading.Thread(target=self._loop.run_forever, name="sim-boards", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+        for b in self.boards:
+            self._loop.call_soon_threadsafe(b.start)
+
+    def stop(self) -> None:
+        """Stop serving (the boards are closed by their owner afterwards)."""
+        if self._thread.is_alive():
+            for b in self.boards:
+                self._loop.call_soon_threadsafe(b._stop_reading)
+            self._loop.call_soon_threadsafe(self._loop.stop)
+            self._thread.join()
+        self._loop.close()

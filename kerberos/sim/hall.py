@@ -14,13 +14,14 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import threading
 import time
 
 import numpy as np
 
 from kerberos.io.bus import Bus, free_tcp_endpoint
 from kerberos.io.frames import FrameRing, cleanup_stale, ring_name
-from kerberos.sim.boards import KickerBoard, PanBoard, WheelBoard, open_pty_pair
+from kerberos.sim.boards import BoardThread, KickerBoard, PanBoard, WheelBoard, open_pty_pair
 from kerberos.sim.keeper import SimKeeper
 from kerberos.sim.render import Renderer
 from kerberos.sim.scene import RobotBox
@@ -56,6 +57,9 @@ class Hall:
         self.endpoint = c.bus.listen[0] if c.bus.listen else free_tcp_endpoint()
         self.bus = Bus(dataclasses.replace(c.bus, listen=(self.endpoint, *c.bus.listen[1:]), mode="router"))
         self.sensors: dict[str, FrameRing] = {}
+        # realtime: the boards answer on a thread of their own; this lock keeps the world whole
+        self.world_lock = threading.RLock()
+        self._board_thread: BoardThread | None = None
         self.boards: dict = {}
         self.ports: dict[str, str] = {}
         self.exposed = {cam: 0 for cam in CAMERAS}
@@ -76,14 +80,20 @@ class Hall:
         extra = {"pan": {"miscount_rate": c.sim.pan_miscount_rate, "seed": c.sim.seed}}
         for name, cls in (("wheel", WheelBoard), ("pan", PanBoard), ("kicker", KickerBoard)):
             master, slave = open_pty_pair()
-            self.boards[name] = cls(master, self.keeper, now, latency, **extra.get(name, {}))
+            self.boards[name] = cls(master, self.keeper, now, latency, lock=self.world_lock, **extra.get(name, {}))
             self.ports[f"{name}_port"] = slave
         self.world.board_ticks = [b.tick for b in self.boards.values()]
         self.bus.open()
-        for b in self.boards.values():
-            b.start()
+        if self.lockstep:  # the barrier waits on the boards from this loop
+            for b in self.boards.values():
+                b.start()
+        else:
+            self._board_thread = BoardThread(list(self.boards.values()))
+            self._board_thread.start()
 
     def close(self) -> None:
+        if self._board_thread is not None:
+            self._board_thread.stop()
         for b in self.boards.values():
             b.close()
         for ring in self.sensors.values():
@@ -109,15 +119,21 @@ class Hall:
     def publish_clock(self, t_ns: int) -> None:
         self.bus.publish("sim_clock", SimClock(t_ns=t_ns))
 
-    def expose(self, cam: str, t_ns: int) -> None:
-        """Render camera ``cam`` at the world's present moment into its sensor ring, announce it."""
+    def expose(self, cam: str, t_ns: int) -> int:
+        """Render camera ``cam`` at the world's present moment into its sensor ring, announce it.
+
+        Returns the wall time (monotonic ns) of the announcement: when the frame was there.
+        """
         ring = self.sensors[cam]
         seq, _, view = ring.begin_write()
-        scene = self.world.scene()
+        with self.world_lock:  # a snapshot of the moment; rendering it needs no lock
+            scene, pan, rate = self.world.scene(), self.keeper.pan_rad(), self.keeper.pan_rate_radps()
         if cam == "fisheye":
             self.renderer.render_fisheye(scene, view)
         else:
-            self.renderer.render_stereo(cam, scene, self.keeper.pan_rad(), self.keeper.pan_rate_radps(), view)
+            self.renderer.render_stereo(cam, scene, pan, rate, view)
         ring.commit(seq, t_ns)
         self.exposed[cam] += 1
+        wall_ns = time.monotonic_ns()
         self.bus.publish("exposure", Exposure(camera=cam, seq=seq, t_ns=t_ns), camera=cam)
+        return wall_ns

@@ -130,22 +130,26 @@ class MatchPlay:
         end = w.t_ns + int(cfg.sim.pause_between_shots_s * 1e9)
         while w.t_ns < end:
             await self._next_capture()
-        w.place_shot(shot)
-        statics = w.obstacles()[1:]  # the oracle replays the shot without the keeper
+        with self.hall.world_lock:
+            w.place_shot(shot)
+            statics = w.obstacles()[1:]  # the oracle replays the shot without the keeper
+            t0 = w.t_ns
         on = on_target(shot, cfg.field, statics, cfg.sim.shot_timeout_s)
-        ref = ShotReferee(shot, w.t_ns, cfg.field, statics, target=on, timeout_s=cfg.sim.shot_timeout_s)
+        ref = ShotReferee(shot, t0, cfg.field, statics, target=on, timeout_s=cfg.sim.shot_timeout_s)
         rec = ShotRecord(index=index, kind=shot.kind, from_m=tuple(shot.from_m),
                          velocity_mps=tuple(shot.velocity_mps), on_target=on)
         outcome = None
         while outcome is None:
             events = await self._next_capture()
-            if not rec.ball_path or w.t_ns - rec.ball_path[-1][0] >= PATH_SAMPLE_NS:
-                rec.ball_path.append((w.t_ns, w.ball.x_m, w.ball.y_m, w.ball.z_m))
-                kx, ky, _ = self.hall.keeper.pose()
-                rec.keeper_path.append((w.t_ns, kx, ky))
-            outcome = ref.update(w.t_ns, w.ball, events)
+            with self.hall.world_lock:
+                t, ball, (kx, ky, _) = w.t_ns, w.ball, self.hall.keeper.pose()
+            if not rec.ball_path or t - rec.ball_path[-1][0] >= PATH_SAMPLE_NS:
+                rec.ball_path.append((t, ball.x_m, ball.y_m, ball.z_m))
+                rec.keeper_path.append((t, kx, ky))
+            outcome = ref.update(t, ball, events)
         rec.end, rec.outcome, rec.duration_s = outcome.reason, outcome.result, outcome.duration_s
-        w.park_ball()
+        with self.hall.world_lock:
+            w.park_ball()
         return rec
 
     async def _next_capture(self):
@@ -155,15 +159,18 @@ class MatchPlay:
         if not self.hall.lockstep:
             await asyncio.sleep(max(0.0, (t - time.monotonic_ns()) / 1e9))
             t = max(t, self.world.t_ns)  # the boards may have moved the world on meanwhile
-        self.world.advance_to(t)
+        with self.hall.world_lock:
+            self.world.advance_to(t)
         await self._capture(cam, t)
-        return self.world.take_events()
+        with self.hall.world_lock:
+            return self.world.take_events()
 
     async def _capture(self, cam: str, t: int) -> None:
         answer = {"right": ("stereo", self.last_left_ns), "fisheye": ("fisheye", t)}.get(cam)
         if cam == "left":
             self.last_left_ns = t
-        self.scorer.remember(cam, t, self.world.truth())
+        with self.hall.world_lock:
+            self.scorer.remember(cam, t, self.world.truth())
         boards = self.hall.boards
         counts = {"wheel": boards["wheel"].rx_counts[MsgType.SET_WHEEL_SPEEDS],
                   "pan": boards["pan"].rx_counts[MsgType.SET_PAN_TARGET],
@@ -175,8 +182,7 @@ class MatchPlay:
                 # exposure, so that no actor can see a frame before its time
                 self.local_clock.advance(t)
             self.hall.publish_clock(t)
-        wall = time.monotonic_ns()
-        self.hall.expose(cam, t)
+        wall = self.hall.expose(cam, t)
         if answer is not None and self.hall.lockstep:
             await self._barrier(answer, t, wall, counts, states_before)
 

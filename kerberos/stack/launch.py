@@ -32,6 +32,7 @@ from kerberos import config as config_mod
 from kerberos.io import codec, keys
 from kerberos.io.bus import Bus
 from kerberos.io.clock import LockstepClock, MonotonicClock
+from kerberos.io.notify import without_notify_env
 from kerberos.io.ratelog import RateLimitedLog
 from kerberos.stack import registry
 from kerberos.stack.runtime import HEALTHY_RESET_S, RESTART_BACKOFF_MAX_S, RestartLimitExceeded, Supervisor
@@ -152,7 +153,7 @@ class ProcessStack:
         try:
             proc = await asyncio.create_subprocess_exec(
                 *argv, stdin=subprocess.PIPE, stdout=out or subprocess.DEVNULL, stderr=out,
-                env={**os.environ, "PYTHONUNBUFFERED": "1"})
+                env={**without_notify_env(os.environ), "PYTHONUNBUFFERED": "1"})
         finally:
             if out is not None:
                 out.close()

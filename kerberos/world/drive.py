@@ -36,7 +36,14 @@ class Pose:
 
 
 class Odometer:
-    """Integrates cumulative encoder ticks into a pose (midpoint rule)."""
+    """Integrates cumulative encoder ticks into a pose (midpoint rule).
+
+    Speeds are taken over at least ``SPEED_WINDOW_NS``: two readings a few microseconds apart
+    (a command and a tick of the controller) differ by a tick or none, and one tick over
+    50 us would read as 3 m/s.
+    """
+
+    SPEED_WINDOW_NS = 10_000_000
 
     def __init__(self, robot: RobotConfig, start: Pose) -> None:
         self._m_per_tick = robot.metres_per_tick()
@@ -45,15 +52,17 @@ class Odometer:
         self._last: tuple[int, int] | None = None
         self.v_mps = 0.0
         self.omega_radps = 0.0
-        self._t_ns: int | None = None
+        self._anchor: tuple[int, float, float] | None = None  # (t_ns, distance, turn) where the speed window began
+        self._dist = self._turn = 0.0  # distance and turn integrated since the start
 
     def rebase(self) -> None:
         """Forget the last tick counts (a reconnected board may count from anew); keep the pose."""
-        self._last = self._t_ns = None
+        self._last = self._anchor = None
 
     def update(self, ticks_left: int, ticks_right: int, t_ns: int) -> Pose:
         if self._last is None:
-            self._last, self._t_ns = (ticks_left, ticks_right), t_ns
+            self._last = (ticks_left, ticks_right)
+            self._anchor = (t_ns, self._dist, self._turn)
             return self.pose
         dl = (ticks_left - self._last[0]) * self._m_per_tick
         dr = (ticks_right - self._last[1]) * self._m_per_tick
@@ -61,10 +70,14 @@ class Odometer:
         p = self.pose
         mid = p.theta_rad + dth / 2.0
         self.pose = Pose(p.x_m + ds * math.cos(mid), p.y_m + ds * math.sin(mid), wrap_angle(p.theta_rad + dth))
-        dt = (t_ns - self._t_ns) / 1e9
-        if dt > 0:
-            self.v_mps, self.omega_radps = ds / dt, dth / dt
-        self._last, self._t_ns = (ticks_left, ticks_right), t_ns
+        self._last = (ticks_left, ticks_right)
+        self._dist += ds
+        self._turn += dth
+        t0, d0, th0 = self._anchor
+        if t_ns - t0 >= self.SPEED_WINDOW_NS:
+            dt = (t_ns - t0) / 1e9
+            self.v_mps, self.omega_radps = (self._dist - d0) / dt, (self._turn - th0) / dt
+            self._anchor = (t_ns, self._dist, self._turn)
         return self.pose
 
 
