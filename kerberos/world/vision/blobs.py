@@ -64,15 +64,18 @@ def red_improvement(mask: np.ndarray, kernel_px: int = 3, grow: bool = False) ->
     return cv2.morphologyEx(mask, op, kernel)
 
 
-def find_blobs(mask: np.ndarray, min_area_px: int = 1) -> list[Blob]:
-    """All 8-connected blobs of a mask with at least ``min_area_px`` pixels, largest first.
+def find_blobs(mask: np.ndarray, min_area_px: int = 1, max_blobs: int | None = None) -> list[Blob]:
+    """The 8-connected blobs of a mask with at least ``min_area_px`` pixels, largest first.
 
-    ``mask``: (H, W) uint8, nonzero = colour present. Labelling and centres of mass are
-    one OpenCV pass over the image; only blobs that pass the size test get a contour.
+    ``mask``: (H, W) uint8, nonzero = colour present. ``max_blobs``: only that many of the
+    largest (None: all). Labelling and centres of mass are one OpenCV pass over the image;
+    only blobs that pass the size test get a contour.
     """
     m = np.ascontiguousarray(mask, dtype=np.uint8)
     n, labels, stats, centroids = cv2.connectedComponentsWithStats(m, connectivity=8, ltype=cv2.CV_32S)
-    keep = np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] >= max(1, min_area_px)) + 1
+    areas = stats[1:, cv2.CC_STAT_AREA]
+    keep = np.flatnonzero(areas >= max(1, min_area_px))
+    keep = keep[np.argsort(-areas[keep], kind="stable")][:max_blobs] + 1
     blobs = []
     for i in keep:
         x, y, w, h, area = (int(s) for s in stats[i])

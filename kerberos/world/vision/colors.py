@@ -10,6 +10,7 @@ built once, by either of the seed's two methods:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -95,6 +96,14 @@ def _spread(votes: np.ndarray, radius: int) -> np.ndarray:
     return out
 
 
+def _votes(pixels: np.ndarray) -> np.ndarray:
+    """Share of BGR pixels (N, 3) in each RGB 555 cell, (32768,) float64 summing to 1 (0 if N = 0)."""
+    px = np.asarray(pixels, dtype=np.uint8).reshape(-1, 3)
+    if not len(px):
+        return np.zeros(LUT_SIZE)
+    return np.bincount(rgb555_index(px), minlength=LUT_SIZE) / len(px)
+
+
 @dataclass(frozen=True, slots=True, eq=False)
 class ColorTable:
     """RGB 555 lookup table: ``lut[index]`` is the Color value (uint8) of that colour.
@@ -124,7 +133,8 @@ class ColorTable:
         return cls(classify_hsv(lut_bgr(), thresholds))
 
     @classmethod
-    def from_samples(cls, samples: Mapping[Color, np.ndarray], radius: int = 2) -> "ColorTable":
+    def from_samples(cls, samples: Mapping[Color, np.ndarray], radius: int = 2,
+                     background: np.ndarray | None = None, background_weight: float = 1.0) -> "ColorTable":
         """The seed's RGB-set method: calibrate from labelled pixels, ``{Color: (N, 3) BGR uint8}``.
 
         Each sample votes for its own RGB 555 cell; the votes of each class are normalised
@@ -132,13 +142,20 @@ class ColorTable:
         tent kernel over ``radius`` cells (8 levels of 256 each) in every channel. A cell
         takes the class with the strongest spread vote, i.e. the nearest labelled set in a
         small RGB neighbourhood; cells no sample reaches stay UNKNOWN.
+
+        ``background``: (M, 3) BGR pixels known to be none of the classes (e.g. everything
+        outside the labelled boxes); they vote for UNKNOWN, normalised the same way and
+        multiplied by ``background_weight``. A cell goes to a class only where that class
+        is more likely than the background times the weight: a weight below 1 keeps more
+        of a class (a generous table for candidates), above 1 less.
         """
         votes = np.zeros((_N_CLASSES, LUT_SIZE), dtype=np.float64)
         for color, pixels in samples.items():
-            px = np.asarray(pixels, dtype=np.uint8).reshape(-1, 3)
-            if len(px):
-                votes[int(color)] += np.bincount(rgb555_index(px), minlength=LUT_SIZE) / len(px)
-        votes[Color.UNKNOWN] = 0.0
+            if int(color) == Color.UNKNOWN:
+                continue
+            votes[int(color)] += _votes(pixels)
+        if background is not None:
+            votes[Color.UNKNOWN] = background_weight * _votes(background)
         spread = _spread(votes.reshape(_N_CLASSES, 32, 32, 32), radius).reshape(_N_CLASSES, LUT_SIZE)
         lut = np.argmax(spread, axis=0).astype(np.uint8)
         lut[spread.max(axis=0) <= 0.0] = Color.UNKNOWN
@@ -160,3 +177,59 @@ class ColorTable:
 def mask_from_lut(color_lut: np.ndarray, bgr: np.ndarray) -> np.ndarray:
     """Apply a precomputed 0/1 colour table (32768,) to a BGR image (H, W, 3) -> (H, W) uint8."""
     return np.take(color_lut, rgb555_index(bgr))
+
+
+def _hsv(pixels: np.ndarray) -> np.ndarray:
+    """BGR uint8 pixels (N, 3) -> (N, 3) float32 H in degrees, S and V in [0, 1]."""
+    img = np.asarray(pixels, dtype=np.float32).reshape(1, -1, 3) / 255.0
+    return cv2.cvtColor(img, cv2.COLOR_BGR2HSV).reshape(-1, 3)
+
+
+def hue_arc(hue_deg: np.ndarray, coverage: float) -> tuple[float, float]:
+    """Shortest arc of the hue circle holding ``coverage`` of the hues (N,) degrees -> (lo, hi).
+
+    ``lo > hi`` when the arc wraps through 0 degrees, as ``HsvThresholds.hues`` expects.
+    """
+    h = np.sort(np.mod(np.asarray(hue_deg, dtype=np.float64).ravel(), 360.0))
+    n = len(h)
+    k = min(n - 1, max(0, int(math.ceil(coverage * n)) - 1))
+    ext = np.concatenate([h, h + 360.0])
+    widths = ext[k:k + n] - ext[:n]
+    i = int(np.argmin(widths))
+    return float(h[i]), float(np.mod(ext[i + k], 360.0))
+
+
+def fit_hsv(samples: Mapping[Color, np.ndarray], coverage: float = 0.96, margin_deg: float = 4.0,
+            base: HsvThresholds = DEFAULT_HSV) -> HsvThresholds:
+    """HSV thresholds fitted to labelled pixels ``{Color: (N, 3) BGR uint8}`` (seed 4.2.1).
+
+    Each chromatic class gets the shortest hue arc holding ``coverage`` of its samples,
+    widened by ``margin_deg`` on both sides; the saturation a chromatic pixel needs and the
+    value below which a pixel is black are set so that ``coverage`` of the chromatic
+    samples pass both (never stricter than ``base``). WHITE and BLACK samples, if given,
+    set the white and black limits the same way. Classes without samples are left out: a
+    fitted table names only what it was shown (plus white and black). Where two fitted
+    arcs overlap, the class fitted later wins.
+    """
+    tail = (1.0 - coverage) * 100.0
+    hues: list[tuple[Color, float, float]] = []
+    s_min, v_max = base.chroma_s_min, base.black_v_max
+    white_s, white_v = base.white_s_max, base.white_v_min
+    for color, pixels in samples.items():
+        px = np.asarray(pixels, dtype=np.uint8).reshape(-1, 3)
+        if not len(px) or color == Color.UNKNOWN:
+            continue
+        hsv = _hsv(px)
+        if color == Color.WHITE:
+            white_s = float(np.percentile(hsv[:, 1], 100.0 - tail))
+            white_v = float(np.percentile(hsv[:, 2], tail))
+        elif color == Color.BLACK:
+            v_max = max(v_max, float(np.percentile(hsv[:, 2], 100.0 - tail)))
+        else:
+            lo, hi = hue_arc(hsv[:, 0], coverage)
+            hues.append((Color(int(color)), float(np.mod(lo - margin_deg, 360.0)), float(np.mod(hi + margin_deg, 360.0))))
+            s_min = min(s_min, float(np.percentile(hsv[:, 1], tail)))
+            v_max = min(v_max, float(np.percentile(hsv[:, 2], tail)))
+    white_s = min(white_s, s_min)  # a saturated enough pixel is never white
+    return HsvThresholds(black_v_max=v_max, white_s_max=white_s, white_v_min=white_v, chroma_s_min=s_min,
+                         hues=tuple(hues))
