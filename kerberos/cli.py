@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from kerberos import config as config_mod
+from kerberos.io.datasets import DataError
 
 
 def _bus_flags(p: argparse.ArgumentParser) -> None:
@@ -55,6 +56,13 @@ def _parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="benchmarks, as ratios to a floor measured in the same run")
     b.add_argument("what", choices=("frames", "vision", "render"))
     b.add_argument("--frames", type=int, default=300)
+    b.add_argument("--real", type=Path, metavar="DIR",
+                   help="vision: also run the ball finder on real images NAME.jpg + NAME.txt (YOLO), recursively")
+    b.add_argument("--table", type=Path, help="vision --real: colour table (kerberos calibrate colors)")
+    b.add_argument("--classifier", type=Path, help="vision --real: ball classifier (kerberos calibrate ball)")
+    b.add_argument("--json", type=Path, help="vision: write the figures as JSON")
+    b.add_argument("--png", type=Path, help="vision --real: draw the detections of a few images into a PNG")
+    _calibrate_parser(sub)
     a = sub.add_parser("actor", help=argparse.SUPPRESS)
     a.add_argument("name")
     a.add_argument("--config-json", required=True)
@@ -66,9 +74,13 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(asctime)s %(name)s %(levelname)s %(message)s")
     try:
-        return {"sim": _sim, "run": _run, "watch": _watch, "bench": _bench, "actor": _actor}[args.cmd](args)
+        return {"sim": _sim, "run": _run, "watch": _watch, "bench": _bench, "calibrate": _calibrate,
+                "actor": _actor}[args.cmd](args)
     except config_mod.ConfigError as exc:
         print(f"kerberos: config error: {exc}", file=sys.stderr)
+        return 2
+    except DataError as exc:
+        print(f"kerberos: {exc}", file=sys.stderr)
         return 2
 
 
@@ -142,6 +154,70 @@ def _bench(args) -> int:
         from kerberos.bench.pipeline import format_table, run
 
         print(format_table(run(n_frames=args.frames, parts=(args.what,))))
+    return 0
+
+
+def _calibrate_parser(sub) -> None:
+    c = sub.add_parser("calibrate", help="calibrate the stereo rig, colour tables and the ball classifier")
+    what = c.add_subparsers(dest="what", required=True)
+    st = what.add_parser("stereo", help="stereo rig from chessboard pairs leftNN/rightNN")
+    st.add_argument("dir", type=Path)
+    st.add_argument("--board", default="9x6", help="inner corners COLSxROWS (default 9x6)")
+    st.add_argument("--square", type=float, required=True, help="side of a square; lengths come out in its unit")
+    st.add_argument("--out", type=Path, required=True, help="calibration file (JSON) for vision.stereo_calibration")
+    st.add_argument("--json", type=Path, help="write the summary (rms, baseline, pairs) as JSON")
+    co = what.add_parser("colors", help="colour tables (RGB-set and HSV) from labelled images")
+    src = co.add_mutually_exclusive_group(required=True)
+    src.add_argument("--yolo", type=Path, metavar="DIR", help="images with YOLO boxes; class 0 is the ball")
+    src.add_argument("--boxes", type=Path, metavar="JSON", help='rectangles {"image": [{"color", "box"}]}')
+    src.add_argument("--masks", type=Path, nargs=2, metavar=("IMAGES", "MASKS"), help="label images NAME.png")
+    co.add_argument("--test", type=Path, metavar="DIR",
+                    help="held-back YOLO images (default: every fourth labelled image is held back)")
+    co.add_argument("--method", choices=("rgb-set", "hsv"), default="rgb-set", help="the table written to --out")
+    co.add_argument("--background-weight", type=float, default=10.0,
+                    help="RGB-set: how much more likely than the background a colour must be (lower: more generous)")
+    co.add_argument("--out", type=Path, required=True, help="colour table (.npz) for vision.color_table")
+    co.add_argument("--json", type=Path, help="write the accuracies as JSON")
+    co.add_argument("--png", type=Path, help="accuracy chart under light changes")
+    ba = what.add_parser("ball", help="ball classifier of the colour candidates, from YOLO-labelled images")
+    ba.add_argument("--yolo", type=Path, required=True, metavar="DIR")
+    ba.add_argument("--table", type=Path, required=True, help="colour table (kerberos calibrate colors)")
+    ba.add_argument("--out", type=Path, required=True, help="classifier (.npz) for vision.ball_classifier")
+    ba.add_argument("--json", type=Path, help="write the training figures as JSON")
+
+
+def _progress(what: str):
+    def show(done: int, total: int, name: str) -> None:
+        sys.stderr.write(f"\r{what} {done}/{total} {name:<24}")
+        if done >= total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+    return show
+
+
+def _write_json(path: Path | None, data: dict) -> None:
+    if path:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(data, indent=1) + "\n")
+
+
+def _calibrate(args) -> int:
+    if args.what == "stereo":
+        from kerberos.calib.stereo import calibrate, format_summary, parse_board
+        from kerberos.io.datasets import save_stereo_calibration
+
+        cal, summary = calibrate(args.dir, parse_board(args.board), args.square, _progress("corners"))
+        save_stereo_calibration(args.out, cal, {"pairs_used": summary["pairs_used"]})
+        print(format_summary(summary))
+        _write_json(args.json, summary)
+    elif args.what == "colors":
+        from kerberos.calib.colors import run_colors
+
+        return run_colors(args, _progress("images"), _write_json)
+    else:
+        from kerberos.calib.ball import run_ball
+
+        return run_ball(args, _progress("images"), _write_json)
     return 0
 
 

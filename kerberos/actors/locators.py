@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 
 from kerberos.actors.base import Actor, Out
+from kerberos.io.datasets import load_ball_classifier, load_color_table, load_stereo_calibration
 from kerberos.io.frames import FrameRing, ring_name
 from kerberos.world.pairing import StereoPairer
 from kerberos.world.pan import PanTracker
@@ -45,9 +46,12 @@ class StereoLocator(Actor):
 
     async def start(self, ctx) -> None:
         c = self.cfg
-        self.core = StereoBallLocator(c.robot, c.field, ColorTable.from_hsv(),
-                                      min_area_px=c.vision.stereo_min_area_px,
-                                      min_roundness=c.vision.stereo_min_roundness)
+        v = c.vision
+        self.core = StereoBallLocator(
+            c.robot, c.field, load_color_table(v.color_table) if v.color_table else ColorTable.from_hsv(),
+            min_area_px=v.stereo_min_area_px, min_roundness=v.stereo_min_roundness,
+            calibration=load_stereo_calibration(v.stereo_calibration) if v.stereo_calibration else None,
+            classifier=load_ball_classifier(v.ball_classifier) if v.ball_classifier else None)
         self.pairer = StereoPairer(max_dt_ns=int(1.15e9 / c.vision.frame_rate_hz))
         self.pan = PanTracker(c.robot.pan_home_rad, c.robot.pan_max_speed_radps, c.robot.pan_accel_radps2,
                               c.vision.pan_latency_ms / 1e3)
@@ -85,7 +89,8 @@ class FisheyeLocator(Actor):
 
     async def start(self, ctx) -> None:
         c = self.cfg
-        self.core = FisheyeBallLocator(c.robot, c.field, ColorTable.from_hsv(),
+        table = load_color_table(c.vision.color_table) if c.vision.color_table else ColorTable.from_hsv()
+        self.core = FisheyeBallLocator(c.robot, c.field, table,
                                        min_area_px=c.vision.fisheye_min_area_px,
                                        min_roundness=c.vision.fisheye_min_roundness)
         self.reader = _RingReader(ctx.bus.robot)

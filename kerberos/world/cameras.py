@@ -174,21 +174,38 @@ class StereoRig:
     # small mounting errors of the right camera relative to the left (radians), as in
     # the seed's "camera positions" error (4.3.2); calibration measures them.
     right_rpy_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    # a calibrated rig: the measured pose of the left camera in the right one's frame
+    # (4x4, OpenCV's R, T of stereoCalibrate); it replaces the nominal mount of the right
+    # camera, the left one keeps its nominal place on the head
+    measured_T_right_left: np.ndarray | None = field(default=None, compare=False, repr=False)
     _rect: dict = field(default_factory=dict, compare=False, repr=False)
+
+    @classmethod
+    def calibrated(cls, left: PinholeModel, right: PinholeModel, T_right_left: np.ndarray,
+                   rectification: dict[str, np.ndarray]) -> "StereoRig":
+        """A rig from stereo calibration: measured intrinsics, pose and rectification (R1, R2, P1, P2, Q)."""
+        T = np.array(T_right_left, dtype=np.float64)
+        T.setflags(write=False)
+        rect = {k: np.array(rectification[k], dtype=np.float64) for k in ("R1", "R2", "P1", "P2", "Q")}
+        return cls(left, right, float(np.linalg.norm(T[:3, 3])), measured_T_right_left=T, _rect=rect)
 
     def T_head_left(self) -> np.ndarray:
         return g.transform(g.R_BODY_OPTICAL, (0.0, self.baseline_m / 2.0, 0.0))
 
     def T_head_right(self) -> np.ndarray:
+        if self.measured_T_right_left is not None:
+            return self.T_head_left() @ g.invert(self.measured_T_right_left)
         r, p, y = self.right_rpy_rad
         mount = g.rot_z(y) @ g.rot_y(p) @ g.rot_x(r)
         return g.transform(mount @ g.R_BODY_OPTICAL, (0.0, -self.baseline_m / 2.0, 0.0))
 
     def T_right_left(self) -> np.ndarray:
+        if self.measured_T_right_left is not None:
+            return np.array(self.measured_T_right_left)
         return g.invert(self.T_head_right()) @ self.T_head_left()
 
     def rectification(self) -> dict:
-        """OpenCV stereoRectify of the rig (cached): R1, R2, P1, P2, Q."""
+        """OpenCV stereoRectify of the rig (cached; a calibrated rig brings its own): R1, R2, P1, P2, Q."""
         if not self._rect:
             t = self.T_right_left()
             size = (self.left.width_px, self.left.height_px)

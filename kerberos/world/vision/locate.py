@@ -17,6 +17,8 @@ from kerberos.world.robot import RobotConfig
 from kerberos.world.vision import fisheye as fe
 from kerberos.world.vision import stereo as st
 from kerberos.world.vision.blobs import Blob, best_ball_blob, find_blobs, red_improvement
+from kerberos.world.vision.calibration import StereoCalibration
+from kerberos.world.vision.candidates import BallClassifier, BallFinder
 from kerberos.world.vision.colors import ColorTable, mask_from_lut
 
 
@@ -40,15 +42,19 @@ class StereoBallLocator:
                  frame_period_ns: int = st.FRAME_PERIOD_NS, min_occlusion_px: float = 2.0,
                  size_ratio: tuple[float, float] = (0.4, 2.5),
                  max_ray_gap_m: float = 0.02, max_ray_gap_rel: float = 0.01,
-                 max_pan_rate_radps: float = 2.0, sync_free_ns: int = 5_000_000) -> None:
+                 max_pan_rate_radps: float = 2.0, sync_free_ns: int = 5_000_000,
+                 calibration: StereoCalibration | None = None,
+                 classifier: BallClassifier | None = None) -> None:
         self.robot, self.field = robot, field
-        self.rig = robot.stereo_rig()
+        # a measured rig (kerberos calibrate stereo) or the nominal one of the robot's geometry
+        self.rig = calibration.stereo_rig() if calibration is not None else robot.stereo_rig()
         rect = self.rig.rectification()
         self._R1, self._R2, self._P1, self._P2 = rect["R1"], rect["R2"], rect["P1"], rect["P2"]
         self.f_px = float(self._P1[0, 0])
         self.baseline_m = float(-self._P2[0, 3] / self._P2[0, 0])
         self.max_range_m = _max_range_m(field)
-        self._ball_lut = table.color_lut(Color.ORANGE)
+        self._finder = BallFinder(table, min_area_px=min_area_px, min_roundness=min_roundness,
+                                  classifier=classifier)
         self.min_area_px, self.min_roundness = min_area_px, min_roundness
         self.sigma_disp_px, self.min_occlusion_px = sigma_disp_px, min_occlusion_px
         self.max_gap_ns = 2 * frame_period_ns
@@ -60,9 +66,9 @@ class StereoBallLocator:
         self.max_pan_rate_radps, self.sync_free_ns = max_pan_rate_radps, sync_free_ns
 
     def ball_blob(self, bgr: np.ndarray) -> Blob | None:
-        """Colour filter, red improvement, blobs, best ball blob of one raw image (H, W, 3)."""
-        mask = red_improvement(mask_from_lut(self._ball_lut, bgr))
-        return best_ball_blob(find_blobs(mask, self.min_area_px), self.min_area_px, self.min_roundness)
+        """Colour filter, red improvement, blobs, then the best ball blob (the seed's) or the
+        classifier's choice among the candidates, of one raw image (H, W, 3)."""
+        return self._finder.ball(bgr)
 
     def locate(self, left: np.ndarray, left_t_ns: int, right: np.ndarray, right_t_ns: int,
                pan_left_rad: float, pan_right_rad: float, seq: int,
