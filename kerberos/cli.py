@@ -150,10 +150,41 @@ def _bench(args) -> int:
         from kerberos.bench.frames import format_table, run
 
         print(format_table(run(n_frames=args.frames)))
-    else:
+    elif args.what == "render":
         from kerberos.bench.pipeline import format_table, run
 
         print(format_table(run(n_frames=args.frames, parts=(args.what,))))
+    else:
+        return _bench_vision(args)
+    return 0
+
+
+def _bench_vision(args) -> int:
+    from kerberos.bench import pipeline
+    from kerberos.io import datasets as ds
+
+    if (args.table or args.classifier or args.png) and not args.real:
+        raise DataError("--table, --classifier and --png go with --real DIR")
+    table = ds.load_color_table(args.table) if args.table else None
+    classifier = ds.load_ball_classifier(args.classifier) if args.classifier else None
+    out: dict = {}
+    if args.real:
+        from kerberos.bench import real
+
+        if table is None:
+            raise DataError("--real needs --table (a colour table from kerberos calibrate colors)")
+        r = real.run(args.real, table, classifier, _progress("images"))
+        print(real.format_result(r["result"]))
+        out.update(r["result"])
+        if args.png and r["drawn"]:
+            ds.write_png(args.png, real.mosaic(r["drawn"]))
+        print()
+    print(pipeline.format_table(pipeline.run(n_frames=args.frames, parts=("vision",))))
+    print()
+    speed = pipeline.speed_summary(pipeline.speed(args.frames, table, classifier))
+    print(pipeline.format_speed(speed))
+    out["speed_640x480"] = speed
+    _write_json(args.json, out)
     return 0
 
 

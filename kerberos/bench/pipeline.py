@@ -3,6 +3,12 @@
 Every figure is printed as a ratio to a floor measured in the same run, because these
 machines are shared and noisy: the floor is ``cv2.cvtColor(BGR -> HSV)`` of one 320x240
 frame, a plain vectorised per-pixel pass over the same amount of data.
+
+``speed`` times the seed's ball finder at 640x480 on one core (OpenCV limited to one
+thread) against its own floor, one ``cv2.inRange`` plus one ``cv2.connectedComponentsWithStats``
+over the same frame, timed just before each step: colour table + red improvement + blobs +
+best ball blob of one frame (target 2 ms), and a stereo pair through the stereo locator,
+both blob paths and the triangulation (target 4 ms).
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ from kerberos.world.messages import BallObservation, Odometry
 from kerberos.world.planner import Planner, PlannerConfig
 from kerberos.world.robot import RobotConfig
 from kerberos.world.rps import RPS, RPSConfig
+from kerberos.world.vision.candidates import BallClassifier, BallFinder
 from kerberos.world.vision.colors import ColorTable
 from kerberos.world.vision.locate import FisheyeBallLocator, StereoBallLocator
 
@@ -105,4 +112,83 @@ def format_table(result: dict) -> str:
     for name, t in us.items():
         p50, p99 = float(np.median(t)), float(np.percentile(t, 99))
         lines.append(f"{name:<34}{p50:>10.0f}{p99:>10.0f}{p50 / floor:>14.1f}")
+    return "\n".join(lines)
+
+
+SPEED_TARGETS_US = {"ball 640x480 (seed)": 2000.0, "stereo pair 640x480": 4000.0}
+_FLOOR_RANGE = ((0, 100, 100), (80, 255, 255))
+
+
+def floor_640(img: np.ndarray) -> None:
+    m = cv2.inRange(img, *_FLOOR_RANGE)
+    cv2.connectedComponentsWithStats(m, connectivity=8, ltype=cv2.CV_32S)
+
+
+def speed(n_frames: int = 200, table: ColorTable | None = None, classifier: BallClassifier | None = None) -> dict:
+    """Per-frame times (us) at 640x480 on one core, with the floor timed on the same frame."""
+    field = FieldConfig()
+    robot = RobotConfig(stereo_width_px=640, stereo_height_px=480)
+    renderer = Renderer(field, robot, seed=1)
+    table = table or ColorTable.from_hsv()
+    finder = BallFinder(table, classifier=classifier)
+    stereo = StereoBallLocator(robot, field, table)
+    pan = robot.pan_home_rad
+    pairs = []
+    for s in _scenes(8):
+        a, b = np.zeros((480, 640, 3), np.uint8), np.zeros((480, 640, 3), np.uint8)
+        renderer.render_stereo("left", s, pan, 0.0, a)
+        renderer.render_stereo("right", s, pan, 0.0, b)
+        pairs.append((a, b))
+    steps = {"ball 640x480 (seed)": lambda i: finder.seed_ball(pairs[i % 8][0]),
+             "stereo pair 640x480": lambda i: stereo.locate(*_pair_args(pairs[i % 8], i, pan))}
+    if classifier is not None:
+        steps["ball 640x480 (classifier)"] = lambda i: finder.classified_ball(pairs[i % 8][0])
+    threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        us = {"floor 640x480 (inRange + CC)": [], **{k: [] for k in steps}}
+        ratios = {k: [] for k in steps}
+        for fn in steps.values():
+            fn(0)
+        for i in range(n_frames):
+            for name, fn in steps.items():
+                f = _once(lambda k: floor_640(pairs[k % 8][0]), i)
+                t = _once(fn, i)
+                us["floor 640x480 (inRange + CC)"].append(f)
+                us[name].append(t)
+                ratios[name].append(t / f)
+    finally:
+        cv2.setNumThreads(threads)
+    return {"n": n_frames, "us": {k: np.array(v) for k, v in us.items()},
+            "ratio": {k: np.array(v) for k, v in ratios.items()}}
+
+
+def _once(fn, i: int) -> float:
+    t0 = time.perf_counter_ns()
+    fn(i)
+    return (time.perf_counter_ns() - t0) / 1e3
+
+
+def speed_summary(result: dict) -> dict:
+    out = {"floor_p50_us": float(np.median(result["us"]["floor 640x480 (inRange + CC)"]))}
+    for name, r in result["ratio"].items():
+        p50 = float(np.median(result["us"][name]))
+        target = SPEED_TARGETS_US.get(name)
+        out[name] = {"p50_us": p50, "p99_us": float(np.percentile(result["us"][name], 99)),
+                     "p50_over_floor": float(np.median(r)), "target_us": target,
+                     "target_met": None if target is None else bool(p50 <= target)}
+    return out
+
+
+def format_speed(summary: dict) -> str:
+    lines = [f"640x480, one core; ratios to the floor (inRange + connectedComponentsWithStats of the same frame "
+             f"= {summary['floor_p50_us']:.0f} us)",
+             f"{'step':<34}{'p50 us':>10}{'p99 us':>10}{'p50 / floor':>14}{'target':>10}{'':>9}"]
+    for name, r in summary.items():
+        if name == "floor_p50_us":
+            continue
+        target = f"{r['target_us'] / 1000:.0f} ms" if r["target_us"] else ""
+        met = "" if r["target_met"] is None else ("met" if r["target_met"] else "NOT met")
+        lines.append(f"{name:<34}{r['p50_us']:>10.0f}{r['p99_us']:>10.0f}{r['p50_over_floor']:>14.2f}"
+                     f"{target:>10}{met:>9}")
     return "\n".join(lines)
