@@ -205,7 +205,7 @@ def _calibrate_parser(sub) -> None:
     co.add_argument("--test", type=Path, metavar="DIR",
                     help="held-back YOLO images (default: every fourth labelled image is held back)")
     co.add_argument("--method", choices=("rgb-set", "hsv"), default="rgb-set", help="the table written to --out")
-    co.add_argument("--background-weight", type=float, default=10.0,
+    co.add_argument("--background-weight", type=float, default=30.0,
                     help="RGB-set: how much more likely than the background a colour must be (lower: more generous)")
     co.add_argument("--out", type=Path, required=True, help="colour table (.npz) for vision.color_table")
     co.add_argument("--json", type=Path, help="write the accuracies as JSON")

@@ -5,8 +5,10 @@ mirror image, which doubles the few labelled balls) are described by
 ``candidate_features``; a candidate whose centre lies in a ball box is a ball. A random
 forest learns ball / not ball. The score a candidate needs to be reported is chosen by
 cross-validation on the same images only (folds of whole images: image i is in fold
-i mod 4): the lowest score on a grid whose held-out false detections stay at or below
-``FALSE_BUDGET`` per image. The images used to measure the result must not be among these.
+i mod 4): of the scores on a grid whose held-out false detections stay at or below
+``FALSE_BUDGET`` per image, the one with the highest held-out detection rate, then the
+fewest false detections, then the lowest score. The images used to measure the result
+must not be among these.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ FALSE_BUDGET = 0.05  # held-out false balls per image the threshold may cost (ha
 THRESHOLDS = tuple(np.round(np.arange(0.1, 0.91, 0.05), 2))
 N_TREES, MAX_DEPTH, MIN_LEAF = 100, 12, 1
 BORDER_PX = 2  # balls cut by the image border do not show their size
+LIGHT_JITTER: tuple[float, ...] = ()  # light scales of augmented images; (0.85, 1.15) gained nothing in r2 cross-validation
 
 
 def mirrored(img: np.ndarray, boxes: Sequence[ds.LabelBox]) -> tuple[np.ndarray, tuple[ds.LabelBox, ...]]:
@@ -57,20 +60,30 @@ def image_rows(finder: BallFinder, img: np.ndarray, boxes, size: SizeModel) -> t
     return X, y
 
 
+def augmented(img: np.ndarray, boxes: Sequence[ds.LabelBox]):
+    """The variants a calibration image is also learnt from: mirrored, and (mirrored or not)
+    under light scaled by each of ``LIGHT_JITTER``, so the classifier meets the few labelled
+    balls in more positions and lights than the images show."""
+    for im, bx in ((img, tuple(boxes)), mirrored(img, boxes)):
+        if im is not img:
+            yield im, bx
+        for s in LIGHT_JITTER:
+            yield np.clip(im.astype(np.float32) * s, 0, 255).astype(np.uint8), bx
+
+
 @dataclass(frozen=True, slots=True)
 class ImageRows:
-    """Candidates of one calibration image and of its mirror image, with labels."""
+    """Candidates of one calibration image, with labels, and of its augmented variants."""
 
     X: np.ndarray  # (n, F)
     y: np.ndarray  # (n,) 1 = the candidate lies in a ball box
-    X_mirror: np.ndarray
-    y_mirror: np.ndarray
+    extra: tuple[tuple[np.ndarray, np.ndarray], ...]  # (X, y) of each variant
     has_ball: bool
 
 
 def _fit(data: Sequence[ImageRows], idx, size: SizeModel, threshold: float = 0.5, seed: int = 0) -> BallClassifier:
-    X = np.concatenate([a for i in idx for a in (data[i].X, data[i].X_mirror)])
-    y = np.concatenate([a for i in idx for a in (data[i].y, data[i].y_mirror)])
+    X = np.concatenate([a for i in idx for a in (data[i].X, *(x for x, _ in data[i].extra))])
+    y = np.concatenate([a for i in idx for a in (data[i].y, *(y for _, y in data[i].extra))])
     if not y.any():
         raise ds.DataError("no candidate of the calibration images lies in a ball box: the colour table "
                            "does not find the ball; calibrate it more generously (lower --background-weight)")
@@ -92,8 +105,8 @@ def _choose_threshold(data: Sequence[ImageRows], size: SizeModel) -> tuple[float
         rep = best_p >= t
         table[float(t)] = {"detection_rate": float((rep & hit).sum() / max(1, with_ball.sum())),
                            "false_per_image": float((rep & ~hit).sum() / len(rep))}
-    ok = [t for t, r in table.items() if r["false_per_image"] <= FALSE_BUDGET]
-    return (min(ok) if ok else max(table)), table
+    ok = [t for t, r in table.items() if r["false_per_image"] <= FALSE_BUDGET] or [max(table)]
+    return min(ok, key=lambda t: (-table[t]["detection_rate"], table[t]["false_per_image"], t)), table
 
 
 def train(paths: Sequence[Path], table: ColorTable, progress=None,
@@ -114,8 +127,8 @@ def train(paths: Sequence[Path], table: ColorTable, progress=None,
     data = []
     for img, boxes in images:
         X, y = image_rows(finder, img, boxes, size)
-        Xm, ym = image_rows(finder, *mirrored(img, boxes), size)
-        data.append(ImageRows(X, y, Xm, ym, sm.has_ball(boxes)))
+        extra = tuple(image_rows(finder, im, bx, size) for im, bx in augmented(img, boxes))
+        data.append(ImageRows(X, y, extra, sm.has_ball(boxes)))
     threshold, cv = _choose_threshold(data, size)
     clf = _fit(data, range(len(data)), size, threshold)
     n_ball = sum(d.has_ball for d in data)
