@@ -142,8 +142,8 @@ def train(paths: Sequence[Path], table: ColorTable, progress=None,
 
 
 def run_ball(args, progress, write_json) -> int:
-    table = ds.load_color_table(args.table)
     paths = ds.yolo_images(args.yolo)
+    table = ds.load_color_table(args.table)
     clf, figures = train(paths, table, progress)
     ds.save_ball_classifier(args.out, clf)
     cv = figures["cross_validation"]["at_threshold"]

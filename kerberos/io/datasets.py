@@ -166,6 +166,8 @@ def save_stereo_calibration(path: Path, calibration: StereoCalibration, extra: d
 
 def load_stereo_calibration(path: Path) -> StereoCalibration:
     path = Path(path)
+    if not path.is_file():
+        raise DataError(f"stereo calibration {path}: no such file")
     try:
         return StereoCalibration.from_dict(json.loads(path.read_text()))
     except (OSError, ValueError, TypeError) as exc:
@@ -173,6 +175,8 @@ def load_stereo_calibration(path: Path) -> StereoCalibration:
 
 
 def _npz(path: Path, what: str) -> dict[str, np.ndarray]:
+    if not Path(path).is_file():
+        raise DataError(f"{what} {path}: no such file")
     try:
         with np.load(Path(path), allow_pickle=False) as f:
             return {k: f[k] for k in f.files}

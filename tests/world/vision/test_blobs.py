@@ -79,3 +79,13 @@ def test_best_ball_blob_is_the_largest_if_big_and_round():
     # the seed tests only the largest: a flat largest blob means no ball
     assert best_ball_blob([_blob(80, 20.0), _blob(30, 90.0)], 20, 50) is None
     assert best_ball_blob([], 1, 0) is None
+
+
+def test_max_blobs_keeps_the_largest():
+    m = np.zeros((20, 40), np.uint8)
+    m[1:3, 1:3] = 1  # 4 px
+    m[5:10, 5:10] = 1  # 25 px
+    m[12:15, 20:23] = 1  # 9 px
+    assert [b.area_px for b in find_blobs(m)] == [25, 9, 4]
+    assert [b.area_px for b in find_blobs(m, max_blobs=2)] == [25, 9]
+    assert [b.area_px for b in find_blobs(m, min_area_px=5, max_blobs=5)] == [25, 9]

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from kerberos.world.field import NOMINAL_BGR, Color
-from kerberos.world.vision.colors import LUT_SIZE, ColorTable, rgb555_index
+from kerberos.world.vision.colors import LUT_SIZE, ColorTable, fit_hsv, hue_arc, rgb555_index
 
 CLASSES = list(NOMINAL_BGR)
 
@@ -80,3 +80,44 @@ def test_table_is_validated_and_copied():
     mine[:] = Color.BLUE
     assert (table.lut == Color.GREEN).all() and not table.lut.flags.writeable
     assert table.mask(np.zeros((1, 1, 3), np.uint8), Color.GREEN).tolist() == [[1]]
+
+
+def test_index_by_opencv_packing_equals_the_numpy_shifts():
+    rng = np.random.default_rng(11)
+    img = rng.integers(0, 256, (37, 53, 3), dtype=np.uint8)
+    s = img >> 3
+    expected = (s[..., 0].astype(np.uint16) << 10) | (s[..., 1].astype(np.uint16) << 5) | s[..., 2]
+    assert np.array_equal(rgb555_index(img), expected)
+    assert np.array_equal(rgb555_index(img[3:20:2, 5:40:3]), expected[3:20:2, 5:40:3])  # strided view
+    assert np.array_equal(rgb555_index(img.reshape(-1, 3)), expected.ravel())
+    assert rgb555_index(np.zeros((0, 3), np.uint8)).shape == (0,)
+
+
+def test_background_votes_keep_a_class_only_where_it_is_likelier_by_the_weight():
+    ball = np.tile(np.array([[40, 200, 220]], np.uint8), (100, 1))
+    # background: 1 % of its pixels share the ball's cell, the rest elsewhere
+    bg = np.concatenate([np.tile(np.array([[40, 200, 220]], np.uint8), (10, 1)),
+                         np.tile(np.array([[40, 150, 30]], np.uint8), (990, 1))])
+    probe = np.array([[[40, 200, 220], [40, 150, 30]]], np.uint8)
+    for weight, ball_kept in ((1.0, True), (50.0, True), (200.0, False)):
+        t = ColorTable.from_samples({Color.ORANGE: ball}, radius=0, background=bg, background_weight=weight)
+        assert (t.classify(probe)[0, 0] == Color.ORANGE) == ball_kept, weight
+        assert t.classify(probe)[0, 1] == Color.UNKNOWN
+
+
+def test_hue_arc_is_the_shortest_and_may_wrap():
+    assert hue_arc(np.array([350.0, 355.0, 0.0, 5.0, 10.0]), 1.0) == (350.0, 10.0)
+    assert hue_arc(np.array([10.0, 20.0, 30.0, 200.0]), 0.75) == (10.0, 30.0)
+
+
+def test_fit_hsv_learns_the_ball_hue_and_survives_light_changes():
+    rng = np.random.default_rng(5)
+    yellow = _noisy((40, 200, 220), 0, 3000, rng)
+    green = _noisy((40, 150, 30), 0, 3000, rng)
+    th = fit_hsv({Color.ORANGE: yellow, Color.GREEN: green})
+    (c1, lo1, hi1), (c2, lo2, hi2) = th.hues
+    assert (c1, c2) == (Color.ORANGE, Color.GREEN) and lo1 < 55 < hi1 < lo2 < 120 < hi2
+    table = ColorTable.from_hsv(th)
+    for scale in (0.7, 1.0, 1.3):
+        lit = np.clip(yellow * scale, 0, 255).astype(np.uint8)[None]
+        assert np.mean(table.classify(lit) == Color.ORANGE) > 0.95, scale
