@@ -35,6 +35,7 @@ FEATURE_NAMES = (
     "val_contrast", "ring_density", "hue_hist_0", "hue_hist_1", "hue_hist_2", "hue_hist_3",
 )
 _HUE_BINS = 4  # over 0-360 degrees, of the candidate's own pixels
+_CROP_SIDE_PX = 40  # colour statistics of a larger crop are taken on a grid of about this many pixels a side
 
 
 @dataclass(frozen=True, slots=True)
@@ -62,20 +63,18 @@ def fit_size_model(row_px: np.ndarray, diameter_px: np.ndarray, min_px: float = 
     return SizeModel(float(a), float(b), min_px)
 
 
-def _hue_stats(hsv: np.ndarray) -> tuple[float, float]:
-    """Mean direction of OpenCV full-range hues (0-255 = 0-360 degrees) as (cos, sin)."""
-    if len(hsv) == 0:
-        return 0.0, 0.0
-    ang = hsv[:, 0].astype(np.float64) * (2.0 * math.pi / 256.0)
-    return float(np.cos(ang).mean()), float(np.sin(ang).mean())
+_HUE_RAD = 2.0 * math.pi / 256.0  # OpenCV full-range hue: 0-255 = 0-360 degrees
 
 
-def _region_stats(hsv: np.ndarray, lab: np.ndarray) -> list[float]:
-    c, s = _hue_stats(hsv)
-    if len(hsv) == 0:
-        return [c, s, 0.0, 0.0, 0.0, 0.0]
-    return [c, s, float(hsv[:, 1].mean()) / 255.0, float(hsv[:, 2].mean()) / 255.0,
-            float(lab[:, 1].mean()) / 255.0, float(lab[:, 2].mean()) / 255.0]
+def _channels(hsv: np.ndarray, lab: np.ndarray) -> np.ndarray:
+    """Per pixel (N, 7) float32: cos hue, sin hue, S, V, L, a, b (all but the hue in 0..1)."""
+    ang = hsv[:, 0].astype(np.float32) * _HUE_RAD
+    out = np.empty((len(hsv), 7), np.float32)
+    out[:, 0], out[:, 1] = np.cos(ang), np.sin(ang)
+    out[:, 2:4] = hsv[:, 1:3]
+    out[:, 4:7] = lab
+    out[:, 2:] *= 1.0 / 255.0
+    return out
 
 
 def candidate_features(bgr: np.ndarray, mask: np.ndarray, blobs: list[Blob], size: SizeModel) -> np.ndarray:
@@ -84,38 +83,38 @@ def candidate_features(bgr: np.ndarray, mask: np.ndarray, blobs: list[Blob], siz
     ``bgr``: (H, W, 3) uint8; ``mask``: (H, W) uint8, the candidates' colour mask; ``blobs``
     largest first. A candidate's own pixels are the mask pixels in its bounding box; its
     ring is the other pixels of the box grown by half a diameter on each side (what lies
-    around a ball: carpet, a line, a robot's foot). Colours in HSV (full-range hue) and Lab.
+    around a ball: carpet, a line, a robot's foot). Colours in HSV (full-range hue) and Lab,
+    on a grid of at most ~``_CROP_SIDE_PX`` pixels a side (means need no more; a near ball
+    of 150 px would otherwise cost more than the whole colour step).
     """
     h_img, w_img = mask.shape
-    rows = []
+    out = np.zeros((len(blobs), len(FEATURE_NAMES)), np.float32)
     for rank, b in enumerate(blobs):
         d = max(b.width_px, b.height_px)
         m = max(2, d // 2)
         x0, y0, x1, y1 = max(0, b.x0 - m), max(0, b.y0 - m), min(w_img, b.x1 + 1 + m), min(h_img, b.y1 + 1 + m)
-        crop = bgr[y0:y1, x0:x1]
+        step = max(1, -(-max(x1 - x0, y1 - y0) // _CROP_SIDE_PX))  # big candidates: every step-th pixel
+        crop = bgr[y0:y1:step, x0:x1:step]
         hsv = cv2.cvtColor(crop, cv2.COLOR_BGR2HSV_FULL).reshape(-1, 3)
-        lab = cv2.cvtColor(crop, cv2.COLOR_BGR2LAB).reshape(-1, 3)
-        own = np.zeros(crop.shape[:2], bool)
+        ch = _channels(hsv, cv2.cvtColor(crop, cv2.COLOR_BGR2LAB).reshape(-1, 3))
+        own = np.zeros((y1 - y0, x1 - x0), bool)
         own[b.y0 - y0:b.y1 + 1 - y0, b.x0 - x0:b.x1 + 1 - x0] = mask[b.y0:b.y1 + 1, b.x0:b.x1 + 1] > 0
-        own = own.ravel()
-        ring_mask = mask[y0:y1, x0:x1].ravel() > 0
-        inside, ring = hsv[own], hsv[~own]
-        expected = float(size.expected_px(b.cy_px))
-        hue_hist = np.bincount(inside[:, 0] // (256 // _HUE_BINS), minlength=_HUE_BINS)[:_HUE_BINS] / max(1, len(inside))
-        own_stats = _region_stats(inside, lab[own])
-        ring_stats = _region_stats(ring, lab[~own])
-        rows.append([
-            b.cy_px / h_img, math.log(d), math.log(d / expected), b.width_px / b.height_px,
+        own = own[::step, ::step].ravel()
+        colour = mask[y0:y1:step, x0:x1:step].ravel() > 0
+        inside, ring = ch[own], ch[~own]
+        mean_in = inside.mean(axis=0) if len(inside) else np.zeros(7, np.float32)
+        std_in = inside.std(axis=0) if len(inside) else np.zeros(7, np.float32)
+        mean_ring = ring.mean(axis=0) if len(ring) else np.zeros(7, np.float32)
+        hue_hist = np.bincount(hsv[own, 0] // (256 // _HUE_BINS), minlength=_HUE_BINS)[:_HUE_BINS]
+        out[rank] = (
+            b.cy_px / h_img, math.log(d), math.log(d / float(size.expected_px(b.cy_px))), b.width_px / b.height_px,
             b.area_px / (b.width_px * b.height_px), b.roundness / 100.0, math.log(b.area_px), float(rank),
-            own_stats[0], own_stats[1], own_stats[2], own_stats[3],
-            float(inside[:, 1].std()) / 255.0 if len(inside) else 0.0,
-            float(inside[:, 2].std()) / 255.0 if len(inside) else 0.0,
-            float(lab[own][:, 0].mean()) / 255.0 if own.any() else 0.0, own_stats[4], own_stats[5],
-            *ring_stats[:4], ring_stats[4], ring_stats[5],
-            own_stats[3] - ring_stats[3], float(ring_mask[~own].mean()) if (~own).any() else 0.0,
-            *hue_hist.tolist(),
-        ])
-    return np.asarray(rows, dtype=np.float32).reshape(len(blobs), len(FEATURE_NAMES))
+            *mean_in[:4], std_in[2], std_in[3], *mean_in[4:7],
+            *mean_ring[:4], mean_ring[5], mean_ring[6],
+            mean_in[3] - mean_ring[3], float(colour[~own].mean()) if len(ring) else 0.0,
+            *(hue_hist / max(1, len(inside))),
+        )
+    return out
 
 
 @dataclass(frozen=True, slots=True, eq=False)
