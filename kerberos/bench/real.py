@@ -60,7 +60,7 @@ def _figures(outcomes: list[str], with_ball: list[bool], us: list[float], floors
 
 
 def run(folder: Path, table: ColorTable, classifier: BallClassifier | None = None,
-        progress: Callable[[int, int, str], None] | None = None, keep: int = 8) -> dict:
+        progress: Callable[[int, int, str], None] | None = None, keep: int = 6) -> dict:
     """Figures of both methods over the labelled images under ``folder``; ``keep`` drawn results."""
     paths = ds.yolo_images(folder)
     if not paths:
@@ -106,7 +106,7 @@ def run(folder: Path, table: ColorTable, classifier: BallClassifier | None = Non
     return {"result": result, "drawn": drawn}
 
 
-def draw(img: np.ndarray, boxes, seed, picked, name: str, scale: float = 0.5) -> np.ndarray:
+def draw(img: np.ndarray, boxes, seed, picked, name: str, scale: float = 0.3) -> np.ndarray:
     """One image at ``scale``: ball boxes green, the seed's ball blue, the classifier's red."""
     out = cv2.resize(img, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
     for b in boxes:
@@ -116,11 +116,11 @@ def draw(img: np.ndarray, boxes, seed, picked, name: str, scale: float = 0.5) ->
     for blob, color, r in ((seed, (255, 80, 0), 9), (picked, (0, 0, 255), 6)):
         if blob is not None:
             cv2.circle(out, (int(blob.cx_px * scale), int(blob.cy_px * scale)), r, color, 2)
-    cv2.putText(out, name[:28], (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1, cv2.LINE_AA)
+    cv2.putText(out, name[5:24], (4, 12), cv2.FONT_HERSHEY_SIMPLEX, 0.35, (255, 255, 255), 1, cv2.LINE_AA)
     return out
 
 
-def mosaic(tiles: list[np.ndarray], cols: int = 4) -> np.ndarray:
+def mosaic(tiles: list[np.ndarray], cols: int = 3) -> np.ndarray:
     h, w = tiles[0].shape[:2]
     tiles = [cv2.resize(t, (w, h)) for t in tiles] + [np.zeros((h, w, 3), np.uint8)] * (-len(tiles) % cols)
     return np.vstack([np.hstack(tiles[i:i + cols]) for i in range(0, len(tiles), cols)])
