@@ -72,6 +72,8 @@ class BusConfig:
     password: str = ""
 
     def __post_init__(self) -> None:
+        if not keys.NAME_RE.match(self.robot):
+            raise ValueError(f"bus.robot {self.robot!r} must be lower_snake_case (it is part of every key)")
         if self.mode not in ("peer", "client", "router"):
             raise ValueError(f"bus.mode must be peer, client or router, got {self.mode!r}")
         for ep in (*self.listen, *self.connect):

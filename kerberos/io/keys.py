@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 from kerberos.world import messages as m
 
-_NAME = re.compile(r"^[a-z0-9_]+$")
+NAME_RE = re.compile(r"^[a-z0-9_]+$")  # every part of a key: robot, camera, actor
 
 
 @dataclass(frozen=True, slots=True)
@@ -56,7 +56,7 @@ def key(topic: str, robot: str, **parts: str) -> str:
     """The concrete key expression to publish on; every part must be lower_snake_case."""
     t = TOPICS[topic]
     for name, value in (("robot", robot), *parts.items()):
-        if not _NAME.match(value):
+        if not NAME_RE.match(value):
             raise ValueError(f"key part {name}={value!r} must be lower_snake_case")
     return t.key.format(robot=robot, **parts)
 

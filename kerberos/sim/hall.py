@@ -69,8 +69,7 @@ class Hall:
     def open(self) -> None:
         """Create the sensor rings and the boards' ptys, open the router (inside the loop)."""
         c, r = self.cfg, self.cfg.robot
-        for name in cleanup_stale(prefix=f"kerberos-{c.bus.robot}-"):  # left by a crashed run
-            log.warning("removed stale frame ring %s", name)
+        cleanup_stale(prefix=f"kerberos-{c.bus.robot}-")  # rings left by a crashed run (logged there)
         sizes = {"left": (r.stereo_width_px, r.stereo_height_px), "right": (r.stereo_width_px, r.stereo_height_px),
                  "fisheye": (r.fisheye_size_px, r.fisheye_size_px)}
         for cam, (w, h) in sizes.items():

@@ -52,10 +52,11 @@ async def run_robot(cfg, verbose: bool = False) -> int:
     if cfg.launch.clock != "realtime":
         log.info("the robot runs on the real clock; launch.clock=%s ignored", cfg.launch.clock)
         cfg = dataclasses.replace(cfg, launch=dataclasses.replace(cfg.launch, clock="realtime"))
-    for name in cleanup_stale(prefix=f"kerberos-{cfg.bus.robot}-"):  # left by a crashed run
-        log.warning("removed stale frame ring %s", name)
+    specs = registry.resolve(cfg.launch.actors)
+    registry.check_graph(specs, cfg)  # before anything is touched: a config that cannot work is refused
+    names = [s.name for s in specs]
+    cleanup_stale(prefix=f"kerberos-{cfg.bus.robot}-")  # rings left by a crashed run (logged there)
     own_bus, child_bus = _bus_configs(cfg)
-    names = [s.name for s in registry.resolve(cfg.launch.actors)]
     notifier = Notifier.from_environ()
     monitor = ControlLoopMonitor(names, cfg.launch.watchdog_window_s, cfg.launch.health_period_s)
     async with Bus(own_bus) as bus:
@@ -82,8 +83,7 @@ async def run_robot(cfg, verbose: bool = False) -> int:
             raise
         finally:
             notifier.close()
-            for name in cleanup_stale(prefix=f"kerberos-{cfg.bus.robot}-"):  # of a child killed meanwhile
-                log.info("removed frame ring %s", name)
+            cleanup_stale(prefix=f"kerberos-{cfg.bus.robot}-")  # the rings of a child killed meanwhile
     return 0
 
 

@@ -1,0 +1,118 @@
+"""Every command behaves: a stop signal ends it quietly, leaving nothing; a user's error is one line, exit 2."""
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import uuid
+
+import pytest
+
+from tests.support.procs import children, shm_entries, wait_exit
+
+KERBEROS = [sys.executable, "-m", "kerberos"]
+
+
+def robot_config(tmp_path, extra: str = "") -> tuple[str, str]:
+    robot = f"test_{uuid.uuid4().hex[:8]}"
+    path = tmp_path / "k.toml"
+    path.write_text(f'[bus]\nrobot = "{robot}"\n{extra}')
+    return robot, str(path)
+
+
+def run(args, timeout=60, **kw):
+    return subprocess.run(KERBEROS + args, capture_output=True, text=True, timeout=timeout, **kw)
+
+
+def test_sigterm_to_a_match_with_one_process_per_actor_leaves_no_process_and_nothing_in_shm(tmp_path):
+    robot, cfg = robot_config(tmp_path)
+    before_tmp = set(os.listdir("/tmp"))
+    p = subprocess.Popen(KERBEROS + ["sim", "--processes", "--shots", "20", "--quiet", "--config", cfg],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while len(children(p.pid)) < 10 or len(shm_entries(robot)) < 6:  # the match is under way
+        assert p.poll() is None and time.monotonic() < deadline, p.stderr.read()
+        time.sleep(0.05)
+    time.sleep(1.0)
+    kids = list(children(p.pid).values())
+    t0 = time.monotonic()
+    p.send_signal(signal.SIGTERM)
+    code = wait_exit(p, 10.0)
+    took = time.monotonic() - t0
+    assert code == 0 and took <= 1.0, (code, took)
+    assert "Traceback" not in p.stderr.read()
+    assert not [k for k in kids if os.path.exists(f"/proc/{k}")]
+    assert shm_entries(robot) == []
+    assert not [n for n in set(os.listdir("/tmp")) - before_tmp if "kerberos" in n]
+
+
+@pytest.mark.parametrize("argv", [["sim", "--shots", "5", "--quiet"], ["sim", "--processes", "--quiet"],
+                                  ["run"], ["watch"]], ids=lambda a: " ".join(a))
+def test_ctrl_c_stops_a_command_quietly(tmp_path, argv):
+    robot, cfg = robot_config(tmp_path, '[devices]\ncamera_left = "v4l2:/dev/nocamera"\n' if argv == ["run"] else "")
+    p = subprocess.Popen(KERBEROS + argv + ["--config", cfg], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    time.sleep(4.0)
+    assert p.poll() is None, p.stderr.read()
+    t0 = time.monotonic()
+    p.send_signal(signal.SIGINT)
+    code = wait_exit(p, 10.0)
+    assert code == 0 and time.monotonic() - t0 <= 1.0
+    err = p.stderr.read()
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert shm_entries(robot) == []
+
+
+def _busy_port():
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    s.listen()
+    return s
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["sim", "--shots", "0"], "--shots: must be at least 1"),
+    (["sim", "--config", "/nonexistent/kerberos.toml"], "config file /nonexistent/kerberos.toml"),
+    (["sim", "--scenario", "/nonexistent/shots.json"], "scenario /nonexistent/shots.json"),
+    (["sim", "--connect", "xyz/127.0.0.1:7447"], "'xyz/127.0.0.1:7447' is not a zenoh endpoint"),
+    (["run", "--listen", "tcp/127.0.0.1:PORT"], "cannot listen on tcp/127.0.0.1:PORT: address already in use"),
+    (["sim", "--listen", "tcp/127.0.0.1:PORT", "--quiet"], "cannot listen on tcp/127.0.0.1:PORT"),
+    (["run", "--config", "CAMERA_FILE"], "no such file /nonexistent/match.avi"),
+    (["watch", "--robot", "Not-A-Name"], "robot"),
+])
+def test_an_error_a_user_can_cause_is_one_line_and_exit_2(tmp_path, argv, words):
+    busy = _busy_port()
+    port = str(busy.getsockname()[1])
+    _, camera = robot_config(tmp_path, '[devices]\ncamera_left = "file:/nonexistent/match.avi"\n')
+    argv = [a.replace("PORT", port).replace("CAMERA_FILE", camera) for a in argv]
+    try:
+        r = run(argv)
+    finally:
+        busy.close()
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2, r.stderr
+    assert len(lines) == 1 and words.replace("PORT", port) in lines[0], r.stderr
+    assert lines[0].startswith("kerberos: ")
+
+
+def test_watch_ends_when_the_match_does(tmp_path):
+    robot, cfg = robot_config(tmp_path)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        ep = f"tcp/127.0.0.1:{s.getsockname()[1]}"
+    sim = subprocess.Popen(KERBEROS + ["sim", "--shots", "1", "--quiet", "--config", cfg, "--listen", ep],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    watch = subprocess.Popen(KERBEROS + ["watch", "--robot", robot, "--connect", ep, "--topics", "decision"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert wait_exit(sim, 120) == 0, sim.stderr.read()
+        assert wait_exit(watch, 10) == 0
+        out, err = watch.communicate()
+        assert out.count('"topic": "decision"') > 10  # it saw the match ...
+        assert f"robot '{robot}' stopped" in err  # ... and knew when it was over
+    finally:
+        for p in (sim, watch):
+            if p.poll() is None:
+                p.kill()
