@@ -17,6 +17,7 @@ KERBEROS = [sys.executable, "-m", "kerberos"]
 
 def robot_config(tmp_path, extra: str = "") -> tuple[str, str]:
     robot = f"test_{uuid.uuid4().hex[:8]}"
+    tmp_path.mkdir(exist_ok=True)
     path = tmp_path / "k.toml"
     path.write_text(f'[bus]\nrobot = "{robot}"\n{extra}')
     return robot, str(path)
@@ -87,6 +88,8 @@ def test_an_error_a_user_can_cause_is_one_line_and_exit_2(tmp_path, argv, words)
     port = str(busy.getsockname()[1])
     _, camera = robot_config(tmp_path, '[devices]\ncamera_left = "file:/nonexistent/match.avi"\n')
     argv = [a.replace("PORT", port).replace("CAMERA_FILE", camera) for a in argv]
+    if "--config" not in argv and argv[0] != "watch":  # a robot of its own: nothing of another run is touched
+        argv += ["--config", robot_config(tmp_path / "own")[1]]
     try:
         r = run(argv)
     finally:
