@@ -76,8 +76,10 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--count", type=int, default=0, help="stop after this many messages (0: never)")
     _bus_flags(w)
     b = sub.add_parser("bench", help="benchmarks, as ratios to a floor measured in the same run")
-    b.add_argument("what", choices=("frames", "vision", "render"))
+    b.add_argument("what", choices=("frames", "vision", "render", "latency"))
     b.add_argument("--frames", type=_positive_int, default=300)
+    b.add_argument("--shots", type=_positive_int, default=6, help="latency: shots of each realtime match")
+    b.add_argument("--config", type=Path, help="latency: TOML config of the matches")
     b.add_argument("--real", type=Path, metavar="DIR",
                    help="vision: also run the ball finder on real images NAME.jpg + NAME.txt (YOLO), recursively")
     b.add_argument("--table", type=Path, help="vision --real: colour table (kerberos calibrate colors)")
@@ -170,17 +172,13 @@ def _print_result(result, args, progress) -> None:
 
 
 def _hall(args) -> int:
-    from kerberos import config as config_mod
     from kerberos.sim.match import run_hall
 
     cfg = _match_config(args, {"launch.clock": "realtime"})
     shots = _shots(args, cfg)
 
     def on_ready(hall) -> None:
-        data = config_mod.to_dict(hall.stack_config())
-        data.pop("sim")
-        args.config_out.write_text(config_mod.dumps(data, "Written by `kerberos hall`: the stack's deploy file for "
-                                                          "this hall's simulated devices."))
+        hall.write_deploy_file(args.config_out)
         print(f"kerberos hall: devices ready; run the stack with: kerberos run --config {args.config_out}",
               file=sys.stderr, flush=True)
 
@@ -221,6 +219,8 @@ def _bench(args) -> int:
         from kerberos.bench.frames import format_table, run
 
         print(format_table(run(n_frames=args.frames)))
+    elif args.what == "latency":
+        return _bench_latency(args)
     elif args.what == "render":
         from kerberos.bench.pipeline import format_table, run
 
@@ -228,6 +228,21 @@ def _bench(args) -> int:
     else:
         return _bench_vision(args)
     return 0
+
+
+def _bench_latency(args) -> int:
+    from kerberos.bench import latency
+
+    cfg = _load_config(args, {} if args.config else {"bus.robot": "bench_latency"})
+
+    async def bench() -> int:
+        r = await latency.run(cfg, args.shots, lambda what: print(f"kerberos bench latency: {what}",
+                                                                   file=sys.stderr, flush=True))
+        print(latency.format_table(r))
+        _write_json(args.json, r)
+        return 0
+
+    return run_command(bench)
 
 
 def _bench_vision(args) -> int:

@@ -81,6 +81,7 @@ class DriveController(_BoardActor):
         self.odo = Odometer(cfg.robot, start)
         self.control = BaseLineDrive(cfg.robot, cfg.drive)
         self.cmd = None
+        self._last_step_ns = 0
 
     async def start(self, ctx) -> None:
         await super().start(ctx)
@@ -93,9 +94,12 @@ class DriveController(_BoardActor):
         return out
 
     async def on_tick(self, now_ns):
+        if now_ns - self._last_step_ns < self.tick_period_s * 1e9 / 2:
+            return []  # a command was just carried out: the board is fed and the odometry fresh
         return await self._step(now_ns)
 
     async def _step(self, now_ns: int) -> list[Out]:
+        self._last_step_ns = now_ns
         c = self.cmd
         p = self.odo.pose
         if c is None:  # nothing commanded yet: hold still
@@ -149,7 +153,7 @@ class PanController(_BoardActor):
             self._carried_out(msg)
         if status is None:
             return []
-        if self.glitches.check(status.position_steps, status.speed_sps, status.homing, now_ns):
+        if self.glitches.check(status.position_steps, status.speed_sps, status.homing, status.board_time_us):
             self.stats.extra["pan_glitches"] = self.stats.extra.get("pan_glitches", 0) + 1
             self.stats.errors += 1
             _rlog.warning(f"glitch:{self.name}", "%s: the stepper reported an impossible jump to %d steps; re-homing",

@@ -14,11 +14,15 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import sys
 import threading
 import time
 
+from pathlib import Path
+
 import numpy as np
 
+from kerberos import config as config_mod
 from kerberos.io.bus import Bus, free_tcp_endpoint
 from kerberos.io.frames import FrameRing, cleanup_stale, ring_name
 from kerberos.sim.boards import BoardThread, KickerBoard, PanBoard, WheelBoard, open_pty_pair
@@ -35,6 +39,7 @@ log = logging.getLogger(__name__)
 T0_NS = 1_000_000_000  # lockstep time starts at 1 s (0 would look like "never")
 CAMERAS = ("left", "right", "fisheye")
 SENSOR_SLOTS = 4
+BOARD_SWITCH_INTERVAL_S = 0.0005
 
 
 class Hall:
@@ -89,6 +94,9 @@ class Hall:
         else:
             self._board_thread = BoardThread(list(self.boards.values()))
             self._board_thread.start()
+            # the boards' thread shares the interpreter with rendering and (in `kerberos sim`) the
+            # stack: let it have the GIL within half a millisecond, as a board's processor would answer
+            sys.setswitchinterval(BOARD_SWITCH_INTERVAL_S)
 
     def close(self) -> None:
         if self._board_thread is not None:
@@ -107,6 +115,13 @@ class Hall:
                                            **self.ports),
             vision=dataclasses.replace(c.vision, pan_latency_ms=c.sim.latency_ms if self.lockstep else 0.0),
             bus=dataclasses.replace(c.bus, listen=(), connect=(self.endpoint,), mode="client"))
+
+    def write_deploy_file(self, path) -> None:
+        """``stack_config()`` as a TOML deploy file for ``kerberos run --config PATH``."""
+        data = config_mod.to_dict(self.stack_config())
+        data.pop("sim")  # the hall's own business
+        Path(path).write_text(config_mod.dumps(
+            data, "Written by `kerberos hall`: the stack's deploy file for this hall's simulated devices."))
 
     def _realtime_now(self) -> int:
         """Realtime: a board answers with the world as it is now, not as of the last capture."""

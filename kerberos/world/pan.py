@@ -29,20 +29,26 @@ class PanGlitchDetector:
         self.max_speed_sps, self.accel_sps2 = max_speed_sps, accel_sps2
         self.reset()
 
+    BOARD_CLOCK_WRAP_US = 1 << 32  # the board's microsecond clock is a uint32
+
     def reset(self) -> None:
-        self._last: tuple[int, int, float] | None = None  # (t_ns, position, speed)
+        self._last: tuple[int, int, float] | None = None  # (board time us, position, speed)
         self.homing = False
 
-    def check(self, position_steps: int, speed_sps: float, board_homing: bool, t_ns: int) -> bool:
-        """Take one report; True when it is impossible (start homing now)."""
+    def check(self, position_steps: int, speed_sps: float, board_homing: bool, board_time_us: int) -> bool:
+        """Take one report, stamped with the board's own clock; True when it is impossible (home now).
+
+        The board's clock, not the host's, says how long the head had: a reply that waited in
+        the line or the host's queues is no less fresh for it.
+        """
         if self.homing:
             self.homing = board_homing
-            self._last = None if board_homing else (t_ns, position_steps, speed_sps)
+            self._last = None if board_homing else (board_time_us, position_steps, speed_sps)
             return False
-        last, self._last = self._last, (t_ns, position_steps, speed_sps)
-        if last is None or t_ns < last[0]:
+        last, self._last = self._last, (board_time_us, position_steps, speed_sps)
+        if last is None:
             return False
-        dt = (t_ns - last[0]) / 1e9
+        dt = ((board_time_us - last[0]) % self.BOARD_CLOCK_WRAP_US) / 1e6
         reach = min(self.max_speed_sps * dt, abs(last[2]) * dt + 0.5 * self.accel_sps2 * dt * dt)
         if abs(position_steps - last[1]) > reach + GLITCH_SLACK_STEPS:
             self.homing, self._last = True, None
