@@ -2,14 +2,16 @@
 
 Times given to the models are seconds (floats); positions are metres. ``BallTrack``
 (``kerberos.world.ball_track``) combines them into the ball's track.
+
+The running sums are plain Python floats, not numpy arrays: at two or three coordinates a
+numpy operation costs about a microsecond of call overhead, a float one tens of
+nanoseconds (seed 5.2.3 made the same choice with integers).
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
-
-import numpy as np
 
 # The running sums are updated in floats, not the seed's integers (5.2.3), so rounding errors
 # drift over a long track (the binomial shift of sum t^4 fastest: ~1e-7 relative after
@@ -26,12 +28,12 @@ def _line_fit(n: float, s_t: float, s_tt: float, s_c: float, s_ct: float) -> tup
     return v, (s_c - v * s_t) / n
 
 
-def _spread(n: int, s_c: np.ndarray, s_cc: np.ndarray) -> float:
-    """Standard deviation of the points by the square mean / mean square method (5.2.3)."""
+def _spread(n: int, sums: tuple[float, ...], squares: tuple[float, ...]) -> float:
+    """Standard deviation of the points by the square mean / mean square method (5.2.3), m."""
     if n < 2:
         return 0.0
-    var = s_cc / n - (s_c / n) ** 2
-    return math.sqrt(float(np.maximum(var, 0.0).sum()))
+    var = sum(max(s2 / n - (s / n) ** 2, 0.0) for s, s2 in zip(sums, squares))
+    return math.sqrt(var)
 
 
 class SlidingLinearModel:
@@ -51,9 +53,7 @@ class SlidingLinearModel:
         self._points: deque[tuple[float, float, float]] = deque()  # (t_s absolute, x, y)
         self._t0 = 0.0  # absolute time of the window's first point
         self._s_t = self._s_tt = 0.0
-        self._s_c = np.zeros(2)  # sum x, sum y
-        self._s_cc = np.zeros(2)  # sum x^2, sum y^2
-        self._s_ct = np.zeros(2)  # sum x*t, sum y*t
+        self._s_x = self._s_y = self._s_xx = self._s_yy = self._s_xt = self._s_yt = 0.0
         self._slides = 0
 
     def __len__(self) -> int:
@@ -69,64 +69,71 @@ class SlidingLinearModel:
 
     def add(self, t_s: float, x: float, y: float) -> None:
         """Add one point; times must not decrease. Drops the oldest beyond ``n_points``."""
-        if self._points and t_s < self._points[-1][0]:
-            raise ValueError(f"time went backwards: {t_s} < {self._points[-1][0]}")
-        if not self._points:
+        pts = self._points
+        if not pts:
             self._t0 = t_s
+        elif t_s < pts[-1][0]:
+            raise ValueError(f"time went backwards: {t_s} < {pts[-1][0]}")
         t = t_s - self._t0
-        c = np.array((x, y), dtype=np.float64)
         self._s_t += t
         self._s_tt += t * t
-        self._s_c += c
-        self._s_cc += c * c
-        self._s_ct += c * t
-        self._points.append((t_s, x, y))
-        if len(self._points) > self.n_points:
+        self._s_x += x
+        self._s_y += y
+        self._s_xx += x * x
+        self._s_yy += y * y
+        self._s_xt += x * t
+        self._s_yt += y * t
+        pts.append((t_s, x, y))
+        if len(pts) > self.n_points:
             self._remove_first()
 
     def _remove_first(self) -> None:
         _, x1, y1 = self._points.popleft()  # its relative time is 0
-        c1 = np.array((x1, y1))
         n = len(self._points)  # N - 1 points remain
         dt = self._points[0][0] - self._t0
-        self._s_c -= c1
-        self._s_cc -= c1 * c1
+        self._s_x -= x1
+        self._s_y -= y1
+        self._s_xx -= x1 * x1
+        self._s_yy -= y1 * y1
         self._s_t -= n * dt  # eq. (23)
         # eq. (25); the report's print drops the factor 2 of the cross term 2*t_i*dt (24)
         self._s_tt -= n * dt * dt + 2.0 * dt * self._s_t
-        self._s_ct -= dt * self._s_c  # eq. (27)
+        self._s_xt -= dt * self._s_x  # eq. (27)
+        self._s_yt -= dt * self._s_y
         self._t0 = self._points[0][0]
         self._slides += 1
         if self._slides % _REBUILD_EVERY == 0:
             self._rebuild()
 
     def _rebuild(self) -> None:
-        pts = np.array(self._points)
-        t = pts[:, 0] - self._t0
-        c = pts[:, 1:]
-        self._s_t, self._s_tt = float(t.sum()), float((t * t).sum())
-        self._s_c, self._s_cc, self._s_ct = c.sum(0), (c * c).sum(0), (c * t[:, None]).sum(0)
+        self._s_t = self._s_tt = 0.0
+        self._s_x = self._s_y = self._s_xx = self._s_yy = self._s_xt = self._s_yt = 0.0
+        pts, self._points = self._points, deque()
+        for p in pts:
+            self.add(*p)
 
-    def _params(self) -> tuple[tuple[float, float], tuple[float, float]]:
+    def params(self) -> tuple[float, float, float, float]:
+        """(vx, vy, px, py): the fitted line c = p + v*(t - t_first_s), m/s and m."""
         n = len(self._points)
-        vx, px = _line_fit(n, self._s_t, self._s_tt, self._s_c[0], self._s_ct[0])
-        vy, py = _line_fit(n, self._s_t, self._s_tt, self._s_c[1], self._s_ct[1])
-        return (vx, vy), (px, py)
+        vx, px = _line_fit(n, self._s_t, self._s_tt, self._s_x, self._s_xt)
+        vy, py = _line_fit(n, self._s_t, self._s_tt, self._s_y, self._s_yt)
+        return vx, vy, px, py
 
     def velocity(self) -> tuple[float, float]:
         """(vx, vy) in m/s; (0, 0) with fewer than two distinct times."""
-        return self._params()[0]
+        vx, vy, _, _ = self.params()
+        return vx, vy
 
     def position_at(self, t_s: float) -> tuple[float, float]:
         """(x, y) of the fitted line at absolute time ``t_s``."""
         if not self._points:
             raise ValueError("empty model")
-        (vx, vy), (px, py) = self._params()
+        vx, vy, px, py = self.params()
         tau = t_s - self._t0
         return px + vx * tau, py + vy * tau
 
     def std_m(self) -> float:
-        return _spread(len(self._points), self._s_c, self._s_cc)
+        return _spread(len(self._points), (self._s_x, self._s_y), (self._s_xx, self._s_yy))
 
     def is_moving(self, min_std_m: float) -> bool:
         """The seed's check: the window's position spread is at least ``min_std_m``."""
@@ -136,93 +143,125 @@ class SlidingLinearModel:
 class SlidingParabolicModel:
     """Kimura's parabolic fit, sliding: x, y linear in t, z = pz + vz*t + az*t^2 (metres, s).
 
-    ``fit_gravity=False`` fixes az = -g/2, which needs only a few points; ``True`` fits it.
+    ``fit_gravity=False`` fixes az = -g/2, which needs only two points; ``True`` fits it.
     The running sums are power sums sum t^k (k <= 4) and sum c*t^k (k <= 2); removing the
     first point shifts them by the binomial expansion of (t - dt)^k, the seed's (23)-(27)
-    generalised to higher powers.
+    generalised to higher powers. The fit is redone at every ``add``: constant work.
     """
 
     def __init__(self, n_points: int = 10, fit_gravity: bool = False, g_mps2: float = 9.81) -> None:
         if n_points < 3:
             raise ValueError(f"n_points must be >= 3, got {n_points}")
         self.n_points, self.fit_gravity, self.g_mps2 = n_points, fit_gravity, g_mps2
-        k = np.arange(5)
-        self._binom = np.array([[math.comb(i, j) for j in k] for i in k], dtype=np.float64)
-        self._power = k[:, None] - k[None, :]
         self.clear()
 
     def clear(self) -> None:
         self._points: deque[tuple[float, float, float, float]] = deque()  # (t_s, x, y, z)
         self._t0 = 0.0
-        self._p = np.zeros(5)  # sum t^k
-        self._m = np.zeros((3, 3))  # [coord, k] = sum c * t^k
-        self._s_cc = np.zeros(3)
-        self._coef = np.zeros((3, 3))  # [coord] = (p, v, a)
+        self._p = [0.0] * 5  # sum t^k, k = 0..4
+        self._mx, self._my, self._mz = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0, 0.0]  # sum c*t^k
+        self._sq = [0.0, 0.0, 0.0]  # sum x^2, y^2, z^2
+        self._coef = ((0.0, 0.0, 0.0),) * 3  # per coordinate (p, v, a): c = p + v*tau + a*tau^2
         self._slides = 0
 
     def __len__(self) -> int:
         return len(self._points)
 
+    @property
+    def t_first_s(self) -> float:
+        return self._t0
+
     def add(self, t_s: float, x: float, y: float, z: float) -> None:
-        """Add one point; times must not decrease. Drops the oldest beyond ``n_points``."""
-        if self._points and t_s < self._points[-1][0]:
-            raise ValueError(f"time went backwards: {t_s} < {self._points[-1][0]}")
-        if not self._points:
+        """Add one point and refit; times must not decrease. Drops the oldest beyond ``n_points``."""
+        pts = self._points
+        if not pts:
             self._t0 = t_s
-        c = np.array((x, y, z), dtype=np.float64)
-        tk = (t_s - self._t0) ** np.arange(5)
-        self._p += tk
-        self._m += np.outer(c, tk[:3])
-        self._s_cc += c * c
-        self._points.append((t_s, x, y, z))
-        if len(self._points) > self.n_points:
+        elif t_s < pts[-1][0]:
+            raise ValueError(f"time went backwards: {t_s} < {pts[-1][0]}")
+        self._accumulate(t_s - self._t0, x, y, z, 1.0)
+        pts.append((t_s, x, y, z))
+        if len(pts) > self.n_points:
             self._remove_first()
         self._fit()
 
+    def _accumulate(self, t: float, x: float, y: float, z: float, w: float) -> None:
+        """Add (w = 1) or take out (w = -1) one point at relative time ``t``."""
+        p, t2 = self._p, t * t
+        p[0] += w
+        p[1] += w * t
+        p[2] += w * t2
+        p[3] += w * t2 * t
+        p[4] += w * t2 * t2
+        self._mx[0] += w * x
+        self._mx[1] += w * x * t
+        self._my[0] += w * y
+        self._my[1] += w * y * t
+        mz = self._mz
+        mz[0] += w * z
+        mz[1] += w * z * t
+        mz[2] += w * z * t2
+        sq = self._sq
+        sq[0] += w * x * x
+        sq[1] += w * y * y
+        sq[2] += w * z * z
+
     def _remove_first(self) -> None:
-        c1 = np.array(self._points.popleft()[1:])
-        self._p[0] -= 1.0  # the first point has t = 0: only the k = 0 sums hold it
-        self._m[:, 0] -= c1
-        self._s_cc -= c1 * c1
-        dt = self._points[0][0] - self._t0
-        # sum (t - dt)^k = sum_j C(k, j) (-dt)^(k-j) sum t^j
-        shift = np.tril(self._binom * (-dt) ** np.maximum(self._power, 0))
-        self._p = shift @ self._p
-        self._m = self._m @ shift[:3, :3].T
+        _, x1, y1, z1 = self._points.popleft()
+        self._accumulate(0.0, x1, y1, z1, -1.0)
+        d = self._t0 - self._points[0][0]  # -dt: sum (t - dt)^k by the binomial theorem
+        d2 = d * d
+        p0, p1, p2, p3, p4 = self._p
+        self._p = [p0, p1 + d * p0, p2 + 2 * d * p1 + d2 * p0,
+                   p3 + 3 * d * p2 + 3 * d2 * p1 + d2 * d * p0,
+                   p4 + 4 * d * p3 + 6 * d2 * p2 + 4 * d2 * d * p1 + d2 * d2 * p0]
+        for m in (self._mx, self._my):
+            m[1] += d * m[0]
+        mz = self._mz
+        mz[2] += 2 * d * mz[1] + d2 * mz[0]
+        mz[1] += d * mz[0]
         self._t0 = self._points[0][0]
         self._slides += 1
         if self._slides % _REBUILD_EVERY == 0:
-            pts = np.array(self._points)
-            tk = (pts[:, 0] - self._t0)[:, None] ** np.arange(5)
-            self._p, self._m = tk.sum(0), pts[:, 1:].T @ tk[:, :3]
-            self._s_cc = (pts[:, 1:] ** 2).sum(0)
+            pts, self._points = self._points, deque()
+            self._p, self._sq = [0.0] * 5, [0.0, 0.0, 0.0]
+            self._mx, self._my, self._mz = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0, 0.0]
+            for t_s, x, y, z in pts:
+                self._accumulate(t_s - self._t0, x, y, z, 1.0)
+            self._points = pts
 
     def _fit(self) -> None:
-        p, m = self._p, self._m
-        for i in range(2):
-            v, p0 = _line_fit(p[0], p[1], p[2], m[i, 0], m[i, 1])
-            self._coef[i] = (p0, v, 0.0)
-        a = -0.5 * self.g_mps2
-        if self.fit_gravity and len(self._points) >= 3:
-            mat = np.array([[p[0], p[1], p[2]], [p[1], p[2], p[3]], [p[2], p[3], p[4]]])
-            if np.linalg.cond(mat) < 1e12:
-                self._coef[2] = np.linalg.solve(mat, m[2])
-                return
-        # fixed gravity: fit the line through z - a*t^2
-        v, p0 = _line_fit(p[0], p[1], p[2], m[2, 0] - a * p[2], m[2, 1] - a * p[3])
-        self._coef[2] = (p0, v, a)
+        p0, p1, p2, p3, p4 = self._p
+        vx, px = _line_fit(p0, p1, p2, *self._mx)
+        vy, py = _line_fit(p0, p1, p2, *self._my)
+        cz = self._fit_z(p0, p1, p2, p3, p4)
+        self._coef = ((px, vx, 0.0), (py, vy, 0.0), cz)
+
+    def _fit_z(self, p0: float, p1: float, p2: float, p3: float, p4: float) -> tuple[float, ...]:
+        m0, m1, m2 = self._mz
+        if self.fit_gravity and p0 >= 3:
+            # Cramer's rule on the normal equations [[p0 p1 p2] [p1 p2 p3] [p2 p3 p4]] c = m
+            c00, c01, c02 = p2 * p4 - p3 * p3, p2 * p3 - p1 * p4, p1 * p3 - p2 * p2
+            det = p0 * c00 + p1 * c01 + p2 * c02
+            if det > 1e-12 * p0 * p2 * p4:
+                c11, c12, c22 = p0 * p4 - p2 * p2, p1 * p2 - p0 * p3, p0 * p2 - p1 * p1
+                return ((c00 * m0 + c01 * m1 + c02 * m2) / det, (c01 * m0 + c11 * m1 + c12 * m2) / det,
+                        (c02 * m0 + c12 * m1 + c22 * m2) / det)
+        a = -0.5 * self.g_mps2  # fixed gravity: the line through z - a*t^2
+        v, p = _line_fit(p0, p1, p2, m0 - a * p2, m1 - a * p3)
+        return p, v, a
 
     def position_at(self, t_s: float) -> tuple[float, float, float]:
+        """(x, y, z) of the fit at absolute time ``t_s`` (the parabola continued, no floor)."""
         if not self._points:
             raise ValueError("empty model")
         tau = t_s - self._t0
-        x, y, z = self._coef @ np.array((1.0, tau, tau * tau))
-        return float(x), float(y), float(z)
+        (px, vx, _), (py, vy, _), (pz, vz, az) = self._coef
+        return px + vx * tau, py + vy * tau, pz + (vz + az * tau) * tau
 
     def velocity_at(self, t_s: float) -> tuple[float, float, float]:
         tau = t_s - self._t0
-        vx, vy, vz = self._coef[:, 1] + 2.0 * self._coef[:, 2] * tau
-        return float(vx), float(vy), float(vz)
+        (_, vx, _), (_, vy, _), (_, vz, az) = self._coef
+        return vx, vy, vz + 2.0 * az * tau
 
     def velocity(self) -> tuple[float, float, float]:
         """(vx, vy, vz) in m/s at the newest point."""
@@ -230,11 +269,11 @@ class SlidingParabolicModel:
 
     def accel_z(self) -> float:
         """Vertical acceleration of the fit (m/s^2): -g when gravity is fixed."""
-        return float(2.0 * self._coef[2, 2])
+        return 2.0 * self._coef[2][2]
 
     def time_at_height(self, z_m: float) -> float | None:
         """The later absolute time at which the fitted z reaches ``z_m`` (the landing)."""
-        pz, vz, az = (float(c) for c in self._coef[2])
+        pz, vz, az = self._coef[2]
         if abs(az) < 1e-12:
             return None if abs(vz) < 1e-12 else self._t0 + (z_m - pz) / vz
         disc = vz * vz - 4.0 * az * (pz - z_m)
@@ -244,7 +283,7 @@ class SlidingParabolicModel:
         return self._t0 + max(roots)
 
     def std_m(self) -> float:
-        return _spread(len(self._points), self._m[:, 0], self._s_cc)
+        return _spread(len(self._points), (self._mx[0], self._my[0], self._mz[0]), tuple(self._sq))
 
     def is_moving(self, min_std_m: float) -> bool:
         return self.std_m() >= min_std_m
