@@ -1,0 +1,81 @@
+"""The ball track's change detector (seed 5.2.4): a kick or rebound resets, an outlier does not.
+
+The seed's sliding model averages across a change of direction and "adapts very slowly"
+with many points (5.2.4). The gate compares each new point with the track's prediction at
+the point's time and says what to do with it:
+
+- ``ACCEPT``: the point agrees; add it;
+- ``HOLD``: the point is suspect; keep it aside, the next point decides;
+- ``RESET``: the track has changed; start a new one from ``restart`` points.
+
+A point further off than ``reset_residual_m`` resets at once (a kick). One further off than
+``suspect_residual_m`` is held; a second suspect point in a row resets (a rebound the
+sliding fit would bend towards) only if both lie off the track to the same side, so that
+two independent outliers in a row, which scatter in all directions, do not. Both gates
+widen to ``reset_sigmas`` times the point's own measurement error.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+ACCEPT, HOLD, RESET = "accept", "hold", "reset"
+
+Point = tuple[int, float, float, float]  # (t_ns, x_m, y_m, z_m)
+Residual = tuple[float, float, float]  # point - prediction, m
+
+
+@dataclass(frozen=True, slots=True)
+class Verdict:
+    """What to do with a point; ``restart`` are the points a reset starts the track from."""
+
+    action: str
+    residual_m: float
+    restart: tuple[Point, ...] = ()
+
+
+class ResidualGate:
+    """Two-in-a-row residual gate in metres and in sigmas of the point's own error."""
+
+    def __init__(self, reset_residual_m: float = 0.5, suspect_residual_m: float = 0.15,
+                 reset_sigmas: float = 3.0, confirm_cos: float = 0.5) -> None:
+        if not 0.0 < suspect_residual_m <= reset_residual_m:
+            raise ValueError("need 0 < suspect_residual_m <= reset_residual_m, got "
+                             f"{suspect_residual_m} and {reset_residual_m}")
+        self.reset_residual_m, self.suspect_residual_m = reset_residual_m, suspect_residual_m
+        self.reset_sigmas, self.confirm_cos = reset_sigmas, confirm_cos
+        self.clear()
+
+    def clear(self) -> None:
+        self._pending: tuple[Point, Residual] | None = None
+
+    @property
+    def pending(self) -> Point | None:
+        """The suspect point held back, if any."""
+        return self._pending[0] if self._pending else None
+
+    def check(self, point: Point, residual: Residual, sigma_m: float = 0.0, young: bool = False) -> Verdict:
+        """The verdict on ``point`` whose offset from the track's prediction is ``residual``.
+
+        A ``young`` track (a few points) is judged by the reset gate alone: its own fit is
+        still too uncertain to call a point suspect.
+        """
+        r = math.sqrt(residual[0] ** 2 + residual[1] ** 2 + residual[2] ** 2)
+        widen = self.reset_sigmas * sigma_m
+        pending, self._pending = self._pending, None
+        agrees = pending is not None and self._same_side(pending[1], residual)
+        if r > max(self.reset_residual_m, widen):
+            return Verdict(RESET, r, (pending[0], point) if agrees else (point,))
+        if not young and r > max(self.suspect_residual_m, widen):
+            if agrees:
+                return Verdict(RESET, r, (pending[0], point))
+            self._pending = (point, residual)
+            return Verdict(HOLD, r)
+        return Verdict(ACCEPT, r)
+
+    def _same_side(self, a: Residual, b: Residual) -> bool:
+        dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+        na = math.sqrt(a[0] ** 2 + a[1] ** 2 + a[2] ** 2)
+        nb = math.sqrt(b[0] ** 2 + b[1] ** 2 + b[2] ** 2)
+        return na > 0.0 and nb > 0.0 and dot >= self.confirm_cos * na * nb
