@@ -1,17 +1,34 @@
-"""The ball's track (seed 5.2, 7.1): the sliding models combined, reset on rebounds and kicks.
+"""The ball's track (seed 5.2, 7.1): a track model behind the residual gate.
 
-``BallTrack`` takes integer ``t_ns`` and hands the models seconds relative to its own start,
+``BallTrack`` takes integer ``t_ns`` and hands the model seconds relative to its own start,
 so no precision is lost to large monotonic clock values. Positions are field coordinates in
-metres.
+metres. ``TrackConfig.model`` picks the model:
+
+- ``"linear"``: the seed's sliding linear model (5.2.1-5.2.3); the ball is on the floor;
+- ``"parabolic"`` (default): the linear model on the floor, the sliding parabola
+  (``SlidingParabolicModel``) while a point of the window is in the air; no bounces;
+- ``"parabolic3d"``: ``Parabolic3DModel``, the parabola restarted at each bounce it finds,
+  predicted across bounces and the roll;
+- ``"kalman"``: ``KalmanModel``, a constant-velocity Kalman filter, for comparison.
+
+Every model sits behind the same ``ResidualGate``: a kick or rebound resets the track, a
+single outlier is dropped (seed 5.2.4's slow adaptation to a change of direction).
 """
 
 from __future__ import annotations
 
-import math
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Protocol
 
+from kerberos.world.ballistics import BallisticsConfig
+from kerberos.world.gate import HOLD, RESET, ResidualGate
+from kerberos.world.kalman import KalmanConfig, KalmanModel
+from kerberos.world.parabolic3d import Parabolic3DModel
 from kerberos.world.track import SlidingLinearModel, SlidingParabolicModel
+
+MODELS = ("linear", "parabolic", "parabolic3d", "kalman")
+
 
 @dataclass(frozen=True, slots=True)
 class TrackConfig:
@@ -19,39 +36,62 @@ class TrackConfig:
 
     n_points: int = 10
     min_points: int = 3  # fewer points: hold the newest one, no speed, no prediction
+    model: str = "parabolic"  # one of MODELS
     reset_residual_m: float = 0.5  # a point this far off the prediction is a kick: reset
-    # two points in a row this far off are a rebound (the sliding fit bends towards a softer
-    # one and never leaves reset_residual_m); one alone is an outlier and is dropped
+    # two points in a row this far off, to the same side, are a rebound (the sliding fit bends
+    # towards a softer one and never leaves reset_residual_m); one alone is an outlier, dropped
     suspect_residual_m: float = 0.15
     reset_sigmas: float = 3.0  # both gates widen to this many of the point's own error sigma_m
+    confirm_cos: float = 0.5  # "the same side": cosine between the two points' residuals
+    gate_min_points: int = 5  # a younger track is judged by the reset gate alone
     min_std_m: float = 0.03  # the seed's not-moving check (5.2.3)
-    airborne_margin_m: float = 0.10  # a point this far above rolling height starts a 3D track
+    airborne_margin_m: float = 0.10  # a point this far above rolling height is in the air
     fit_gravity: bool = False
-    g_mps2: float = 9.81
+    ballistics: BallisticsConfig = field(default_factory=BallisticsConfig)
+    kalman: KalmanConfig = field(default_factory=KalmanConfig)
+
+    def __post_init__(self) -> None:
+        if self.model not in MODELS:
+            raise ValueError(f"track.model must be one of {MODELS}, got {self.model!r}")
+        if self.min_points < 2 or self.n_points < max(3, self.min_points):
+            raise ValueError(f"track: need n_points >= max(3, min_points) and min_points >= 2, "
+                             f"got {self.n_points} and {self.min_points}")
 
 
-class BallTrack:
-    """The ball's track: the linear model on the ground, the parabolic one while in the air.
+class TrackModel(Protocol):
+    """What ``BallTrack`` asks of a model; times are seconds in the track's time base."""
+
+    ready: bool
+    airborne: bool
+    three_d: bool  # models the height; a 2D model's gate ignores z
+
+    def clear(self) -> None: ...
+    def __len__(self) -> int: ...
+    def add(self, t_s: float, x: float, y: float, z: float, sigma_m: float) -> None: ...
+    def position_at(self, t_s: float) -> tuple[float, float, float]: ...
+    def velocity(self) -> tuple[float, float, float]: ...
+    def is_moving(self, min_std_m: float) -> bool: ...
+    def crossing_x(self, x_line_m: float, t_now_s: float) -> tuple[float, float, float] | None: ...
+    def landing(self, t_now_s: float) -> tuple[float, float, float] | None: ...
+
+
+class SeedModel:
+    """The linear model on the floor and, unless ``air`` is off, the parabola in the air.
 
     Both models see every point; a window holding a point higher than rolling height plus
-    ``airborne_margin_m`` is a lob and is predicted by the parabola (z clamped at rolling
-    height, which is ``ball_radius_m``, the centre of a ball on the floor).
+    the margin is a lob and is predicted by the parabola (z clamped at rolling height).
     """
 
-    def __init__(self, cfg: TrackConfig = TrackConfig(), ball_radius_m: float = 0.11) -> None:
-        self.cfg, self.ball_radius_m = cfg, ball_radius_m
+    def __init__(self, cfg: TrackConfig, ball_radius_m: float, air: bool = True) -> None:
+        self.cfg, self.r, self.air, self.three_d = cfg, ball_radius_m, air, air
         self._lin = SlidingLinearModel(cfg.n_points)
-        self._par = SlidingParabolicModel(cfg.n_points, cfg.fit_gravity, cfg.g_mps2)
-        self.resets = 0
-        self.clear()
+        self._par = SlidingParabolicModel(cfg.n_points, cfg.fit_gravity, cfg.ballistics.g_mps2)
+        self._zs: deque[float] = deque(maxlen=cfg.n_points)
 
     def clear(self) -> None:
         self._lin.clear()
         self._par.clear()
-        self._zs: deque[float] = deque(maxlen=self.cfg.n_points)
-        self._t_base_ns = 0
-        self._last: tuple[int, float, float, float] | None = None  # newest point in the models
-        self._pending: tuple[int, float, float, float] | None = None  # a suspect point
+        self._zs.clear()
 
     def __len__(self) -> int:
         return len(self._lin)
@@ -62,7 +102,88 @@ class BallTrack:
 
     @property
     def airborne(self) -> bool:
-        return bool(self._zs) and max(self._zs) > self.ball_radius_m + self.cfg.airborne_margin_m
+        return self.air and bool(self._zs) and max(self._zs) > self.r + self.cfg.airborne_margin_m
+
+    def add(self, t_s: float, x: float, y: float, z: float, sigma_m: float = 0.0) -> None:
+        self._lin.add(t_s, x, y)
+        if self.air:
+            self._par.add(t_s, x, y, z)
+            self._zs.append(z)
+
+    def position_at(self, t_s: float) -> tuple[float, float, float]:
+        if self.airborne:
+            x, y, z = self._par.position_at(t_s)
+            return x, y, max(z, self.r)
+        return (*self._lin.position_at(t_s), self.r)
+
+    def velocity(self) -> tuple[float, float, float]:
+        return self._par.velocity() if self.airborne else (*self._lin.velocity(), 0.0)
+
+    def is_moving(self, min_std_m: float) -> bool:
+        return (self._par if self.airborne else self._lin).is_moving(min_std_m)
+
+    def crossing_x(self, x_line_m: float, t_now_s: float) -> tuple[float, float, float] | None:
+        """Straight on at the newest velocity from the position now (seed 6.1, case 3)."""
+        vx = self.velocity()[0]
+        x_now = self.position_at(t_now_s)[0]
+        if abs(vx) < 1e-6 or (x_line_m - x_now) / vx < 0.0:
+            return None
+        t = t_now_s + (x_line_m - x_now) / vx
+        _, y, z = self.position_at(t)
+        return t, y, z
+
+    def landing(self, t_now_s: float) -> tuple[float, float, float] | None:
+        if not self.airborne:
+            return None
+        t_land = self._par.time_at_height(self.r)
+        if t_land is None or t_land < t_now_s:
+            return None
+        x, y, _ = self._par.position_at(t_land)
+        return t_land, x, y
+
+
+def make_model(cfg: TrackConfig, ball_radius_m: float) -> TrackModel:
+    """The model ``cfg.model`` names."""
+    if cfg.model in ("linear", "parabolic"):
+        return SeedModel(cfg, ball_radius_m, air=cfg.model == "parabolic")
+    if cfg.model == "parabolic3d":
+        return Parabolic3DModel(cfg.n_points, ball_radius_m, cfg.ballistics, cfg.fit_gravity,
+                                cfg.airborne_margin_m, cfg.min_points)
+    return KalmanModel(cfg.n_points, ball_radius_m, cfg.kalman, cfg.ballistics, cfg.airborne_margin_m,
+                       cfg.min_points)
+
+
+class BallTrack:
+    """The ball's track: ``cfg.model`` behind the residual gate, in integer nanoseconds."""
+
+    def __init__(self, cfg: TrackConfig = TrackConfig(), ball_radius_m: float = 0.11) -> None:
+        self.cfg, self.ball_radius_m = cfg, ball_radius_m
+        self._model = make_model(cfg, ball_radius_m)
+        self._gate = ResidualGate(cfg.reset_residual_m, cfg.suspect_residual_m, cfg.reset_sigmas,
+                                  cfg.confirm_cos)
+        self.resets = 0
+        self.clear()
+
+    def clear(self) -> None:
+        self._model.clear()
+        self._gate.clear()
+        self._t_base_ns = 0
+        self._last: tuple[int, float, float, float] | None = None  # newest point in the model
+
+    def __len__(self) -> int:
+        return len(self._model)
+
+    @property
+    def model(self) -> TrackModel:
+        return self._model
+
+    @property
+    def ready(self) -> bool:
+        return self._last is not None and self._model.ready
+
+    @property
+    def airborne(self) -> bool:
+        return self._last is not None and self._model.airborne
 
     @property
     def last_t_ns(self) -> int | None:
@@ -77,33 +198,30 @@ class BallTrack:
         Points older than the newest one are ignored (a slow pipeline's late frame).
         """
         point = (t_ns, x_m, y_m, z_m)
-        newest = self._pending or self._last
+        newest = self._gate.pending or self._last
         if newest is not None and t_ns < newest[0]:
             return False
-        pending, self._pending = self._pending, None
         if self.ready:
-            r = math.dist(self.predict(t_ns), (x_m, y_m, max(z_m, self.ball_radius_m)))
-            widen = self.cfg.reset_sigmas * sigma_m
-            suspect = r > max(self.cfg.suspect_residual_m, widen)
-            if r > max(self.cfg.reset_residual_m, widen) or (suspect and pending):
+            px, py, pz = self.predict(t_ns)
+            dz = max(z_m, self.ball_radius_m) - pz if self._model.three_d else 0.0
+            residual = (x_m - px, y_m - py, dz)
+            young = len(self._model) < self.cfg.gate_min_points
+            verdict = self._gate.check(point, residual, sigma_m, young)
+            if verdict.action == RESET:
                 self.clear()
                 self.resets += 1
-                for p in (pending, point) if pending else (point,):
-                    self._append(*p)
+                for p in verdict.restart:
+                    self._append(*p, sigma_m)
                 return True
-            if suspect:
-                self._pending = point  # the next point tells an outlier from a new track
+            if verdict.action == HOLD:
                 return False
-        self._append(*point)
+        self._append(*point, sigma_m)
         return False
 
-    def _append(self, t_ns: int, x_m: float, y_m: float, z_m: float) -> None:
+    def _append(self, t_ns: int, x_m: float, y_m: float, z_m: float, sigma_m: float) -> None:
         if self._last is None:
             self._t_base_ns = t_ns
-        t = self._t(t_ns)
-        self._lin.add(t, x_m, y_m)
-        self._par.add(t, x_m, y_m, z_m)
-        self._zs.append(z_m)
+        self._model.add(self._t(t_ns), x_m, y_m, z_m, sigma_m)
         self._last = (t_ns, x_m, y_m, z_m)
 
     def predict(self, t_ns: int) -> tuple[float, float, float] | None:
@@ -112,22 +230,14 @@ class BallTrack:
             return None
         if not self.ready:
             return self._last[1:]
-        if self.airborne:
-            x, y, z = self._par.position_at(self._t(t_ns))
-            return x, y, max(z, self.ball_radius_m)
-        return (*self._lin.position_at(self._t(t_ns)), self.ball_radius_m)
+        return self._model.position_at(self._t(t_ns))
 
     def velocity(self) -> tuple[float, float, float]:
         """(vx, vy, vz) in m/s at the newest point; zeros until the track is ready."""
-        if not self.ready:
-            return 0.0, 0.0, 0.0
-        return self._par.velocity() if self.airborne else (*self._lin.velocity(), 0.0)
+        return self._model.velocity() if self.ready else (0.0, 0.0, 0.0)
 
     def is_moving(self) -> bool:
-        if not self.ready:
-            return False
-        model = self._par if self.airborne else self._lin
-        return model.is_moving(self.cfg.min_std_m)
+        return self.ready and self._model.is_moving(self.cfg.min_std_m)
 
     def crossing_x(self, x_line_m: float, now_ns: int) -> tuple[float, float, float] | None:
         """(t_s_until, y_m, z_m) where the track crosses the line x = ``x_line_m``.
@@ -136,20 +246,12 @@ class BallTrack:
         """
         if not self.is_moving():
             return None
-        vx = self.velocity()[0]
-        x_now = self.predict(now_ns)[0]
-        if abs(vx) < 1e-6 or (x_line_m - x_now) / vx < 0.0:
-            return None
-        t_until = (x_line_m - x_now) / vx
-        _, y, z = self.predict(now_ns + int(round(t_until * 1e9)))
-        return t_until, y, z
+        c = self._model.crossing_x(x_line_m, self._t(now_ns))
+        return None if c is None else (c[0] - self._t(now_ns), c[1], c[2])
 
     def landing(self, now_ns: int) -> tuple[float, float, float] | None:
         """(t_s_until, x_m, y_m) where a ball in the air comes down to rolling height."""
         if not (self.ready and self.airborne):
             return None
-        t_land = self._par.time_at_height(self.ball_radius_m)
-        if t_land is None or t_land < self._t(now_ns):
-            return None
-        x, y, _ = self._par.position_at(t_land)
-        return t_land - self._t(now_ns), x, y
+        c = self._model.landing(self._t(now_ns))
+        return None if c is None else (c[0] - self._t(now_ns), c[1], c[2])

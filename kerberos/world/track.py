@@ -28,7 +28,7 @@ def _line_fit(n: float, s_t: float, s_tt: float, s_c: float, s_ct: float) -> tup
     return v, (s_c - v * s_t) / n
 
 
-def _spread(n: int, sums: tuple[float, ...], squares: tuple[float, ...]) -> float:
+def spread_m(n: int, sums: tuple[float, ...], squares: tuple[float, ...]) -> float:
     """Standard deviation of the points by the square mean / mean square method (5.2.3), m."""
     if n < 2:
         return 0.0
@@ -133,7 +133,7 @@ class SlidingLinearModel:
         return px + vx * tau, py + vy * tau
 
     def std_m(self) -> float:
-        return _spread(len(self._points), (self._s_x, self._s_y), (self._s_xx, self._s_yy))
+        return spread_m(len(self._points), (self._s_x, self._s_y), (self._s_xx, self._s_yy))
 
     def is_moving(self, min_std_m: float) -> bool:
         """The seed's check: the window's position spread is at least ``min_std_m``."""
@@ -283,7 +283,7 @@ class SlidingParabolicModel:
         return self._t0 + max(roots)
 
     def std_m(self) -> float:
-        return _spread(len(self._points), (self._mx[0], self._my[0], self._mz[0]), tuple(self._sq))
+        return spread_m(len(self._points), (self._mx[0], self._my[0], self._mz[0]), tuple(self._sq))
 
     def is_moving(self, min_std_m: float) -> bool:
         return self.std_m() >= min_std_m

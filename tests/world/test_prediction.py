@@ -1,0 +1,174 @@
+"""The prediction models on hand-built tracks: 3D fit, bounces, kicks and outliers, Kalman."""
+
+import math
+
+import numpy as np
+import pytest
+
+from kerberos.world.ball_track import MODELS, BallTrack, TrackConfig
+from kerberos.world.ballistics import BallisticsConfig
+from kerberos.world.kalman import KalmanModel
+from kerberos.world.parabolic3d import Parabolic3DModel
+
+R, G, DT = 0.11, 9.81, 0.04  # ball radius, gravity, 25 Hz
+NS = 1_000_000_000
+T0_NS = 77 * NS
+
+
+def _flight(t, p0, v0):
+    """Noiseless free flight from p0 with v0 (no floor)."""
+    return (p0[0] + v0[0] * t, p0[1] + v0[1] * t, p0[2] + v0[2] * t - 0.5 * G * t * t)
+
+
+def _land_time(z0, vz):
+    return (vz + math.sqrt(vz * vz + 2 * G * (z0 - R))) / G
+
+
+P0, V0 = (-1.0, 0.4, R), (-3.0, -0.5, 4.0)
+T_LAND = _land_time(R, V0[2])  # 0.815 s
+LAND = _flight(T_LAND, P0, V0)
+V1 = (0.8 * V0[0], 0.8 * V0[1], 0.6 * (G * T_LAND - V0[2]))  # after the bounce
+
+
+def _bouncing(t):
+    """A lob and its bounce (restitution 0.6, 0.8 of the horizontal speed), by hand."""
+    return _flight(t, P0, V0) if t <= T_LAND else _flight(t - T_LAND, LAND, V1)
+
+
+def test_3d_fit_lands_and_crosses_where_a_noiseless_parabola_does():
+    model = Parabolic3DModel(10, R)
+    for i in range(8):
+        model.add(i * DT, *_flight(i * DT, P0, V0))
+    t_now = 7 * DT
+    t, x, y = model.landing(t_now)
+    assert t == pytest.approx(T_LAND, abs=1e-9)
+    assert (x, y) == pytest.approx(LAND[:2], abs=1e-9)
+    t_c, y_c, z_c = model.crossing_x(-2.5, t_now)  # still in the air there
+    tau = (-2.5 - P0[0]) / V0[0]
+    assert t_c == pytest.approx(tau, abs=1e-9)
+    assert (y_c, z_c) == pytest.approx(_flight(tau, P0, V0)[1:], abs=1e-9)
+
+
+def test_3d_fit_with_gravity_fitted_recovers_g():
+    model = Parabolic3DModel(10, R, fit_gravity=True)
+    for i in range(8):
+        model.add(i * DT, *_flight(i * DT, P0, V0))
+    assert model.landing(7 * DT)[0] == pytest.approx(T_LAND, abs=1e-6)
+
+
+def test_bounce_is_predicted_across_then_found_and_the_window_restarts():
+    model = Parabolic3DModel(10, R)
+    n_before = int(T_LAND / DT) + 1
+    for i in range(n_before):
+        model.add(i * DT, *_bouncing(i * DT))
+    assert model.bounces == 0 and len(model) == 10
+    # before the bounce: where the ball is after it and where it lands next
+    t_after = T_LAND + 0.2
+    assert model.position_at(t_after) == pytest.approx(_bouncing(t_after), abs=1e-6)
+    t2 = T_LAND + _land_time(R, V1[2])
+    assert model.landing(T_LAND + 1e-3) == pytest.approx((t2, *_bouncing(t2)[:2]), abs=1e-6)
+    for i in range(n_before, n_before + 4):
+        model.add(i * DT, *_bouncing(i * DT))
+    assert model.bounces == 1
+    assert len(model) == 4  # only the points after the bounce
+    assert model.landing(n_before * DT + 0.12)[0] == pytest.approx(t2, abs=1e-6)
+
+
+def test_a_bounce_with_the_wrong_restitution_is_still_found_and_then_measured():
+    wrong = BallisticsConfig(restitution=0.45, tangential_keep=0.95)
+    model = Parabolic3DModel(10, R, wrong)
+    n_before = int(T_LAND / DT) + 1
+    for i in range(n_before + 5):
+        model.add(i * DT, *_bouncing(i * DT))
+    assert model.bounces == 1 and len(model) == 5
+    t2 = T_LAND + _land_time(R, V1[2])
+    t, x, y = model.landing((n_before + 4) * DT)  # from the new window's fit, not the prior
+    assert t == pytest.approx(t2, abs=1e-6) and (x, y) == pytest.approx(_bouncing(t2)[:2], abs=1e-5)
+
+
+def test_ball_track_predicts_the_crossing_height_after_a_bounce():
+    track = BallTrack(TrackConfig(model="parabolic3d"), R)
+    for i in range(int(T_LAND / DT) - 2):  # the ball still in its first flight
+        track.add(T0_NS + round(i * DT * NS), *_bouncing(i * DT))
+    x_line = LAND[0] - 0.5  # beyond the landing point
+    now = T0_NS + round((int(T_LAND / DT) - 3) * DT * NS)
+    t_until, y, z = track.crossing_x(x_line, now)
+    tau = (x_line - LAND[0]) / V1[0]
+    assert (y, z) == pytest.approx(_flight(tau, LAND, V1)[1:], abs=1e-6)
+    assert t_until == pytest.approx(T_LAND + tau - (now - T0_NS) / NS, abs=1e-6)
+
+
+def _roll_then_kick(track, kick_at=15, n=25, noise=0.01, seed=0):
+    """A ball rolling at 3 m/s along -x, sent off at 4 m/s along +y at frame ``kick_at``."""
+    rng = np.random.default_rng(seed)
+    resets = []
+    for i in range(n):
+        t = i * DT
+        x = -1.0 - 3.0 * min(t, kick_at * DT)
+        y = 0.5 + 4.0 * max(0.0, t - kick_at * DT)
+        e = rng.normal(0.0, noise, 2)
+        resets.append(track.add(T0_NS + round(t * NS), x + e[0], y + e[1], R, sigma_m=noise))
+    return resets
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_a_kick_resets_every_model(model):
+    track = BallTrack(TrackConfig(model=model), R)
+    resets = _roll_then_kick(track)
+    assert resets.count(True) == 1 and 15 < resets.index(True) <= 18
+    vx, vy, _ = track.velocity()
+    assert (vx, vy) == pytest.approx((0.0, 4.0), abs=0.35)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_a_single_outlier_resets_no_model(model):
+    track = BallTrack(TrackConfig(model=model), R)
+    rng = np.random.default_rng(3)
+    for i in range(20):
+        t = i * DT
+        dx = 0.35 if i == 12 else 0.0  # one stray point 35 cm off
+        e = rng.normal(0.0, 0.005, 2)
+        assert not track.add(T0_NS + round(t * NS), -1.0 - 3.0 * t + dx + e[0], 0.5 + e[1], R, sigma_m=0.005)
+    assert track.resets == 0
+    assert track.velocity()[0] == pytest.approx(-3.0, abs=0.1)
+
+
+def test_the_2d_linear_model_is_not_reset_by_height():
+    track = BallTrack(TrackConfig(model="linear"), R)
+    for i in range(15):
+        track.add(T0_NS + round(i * DT * NS), *_flight(i * DT, P0, V0))
+    assert track.resets == 0 and track.predict(T0_NS)[2] == R
+
+
+def test_kalman_converges_on_a_straight_track():
+    model = KalmanModel(10, R)
+    rng = np.random.default_rng(5)
+    sigmas = []
+    for i in range(60):
+        t = i * DT
+        e = rng.normal(0.0, 0.02, 2)
+        model.add(t, -1.0 - 2.5 * t + e[0], 0.3 + 0.8 * t + e[1], R, 0.02)
+        sigmas.append(model.speed_sigma_mps())
+    assert not model.airborne
+    vx, vy, vz = model.velocity()
+    assert (vx, vy, vz) == pytest.approx((-2.5, 0.8, 0.0), abs=0.1)
+    assert sigmas[-1] < 0.25 * sigmas[2] and abs(sigmas[-1] - sigmas[-10]) < 0.01  # settled
+    t = 59 * DT
+    assert model.position_at(t)[:2] == pytest.approx((-1.0 - 2.5 * t, 0.3 + 0.8 * t), abs=0.03)
+
+
+def test_kalman_3d_follows_a_lob_across_its_bounce():
+    model = KalmanModel(10, R)
+    n = int(T_LAND / DT) + 5
+    for i in range(n):
+        model.add(i * DT, *_bouncing(i * DT), 0.005)
+    assert model.airborne
+    t_now = (n - 1) * DT
+    t2 = T_LAND + _land_time(R, V1[2])
+    t, x, y = model.landing(t_now)
+    assert t == pytest.approx(t2, abs=0.02) and (x, y) == pytest.approx(_bouncing(t2)[:2], abs=0.05)
+
+
+def test_track_config_names_its_models():
+    with pytest.raises(ValueError):
+        TrackConfig(model="spline")
