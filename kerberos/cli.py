@@ -53,8 +53,13 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--count", type=int, default=0, help="stop after this many messages (0: never)")
     _bus_flags(w)
     b = sub.add_parser("bench", help="benchmarks, as ratios to a floor measured in the same run")
-    b.add_argument("what", choices=("frames", "vision", "render"))
+    b.add_argument("what", choices=("frames", "vision", "render", "predict"))
     b.add_argument("--frames", type=int, default=300)
+    b.add_argument("--shots", type=int, default=400, help="predict: simulated shots")
+    b.add_argument("--seed", type=int, default=11, help="predict: seed of the shots and the noise")
+    b.add_argument("--json", type=Path, help="predict: write the figures as JSON")
+    b.add_argument("--png", type=Path, help="predict: write error against time to impact as PNG")
+    b.add_argument("--timing-points", type=int, default=2000, help="predict: points per cost measurement")
     a = sub.add_parser("actor", help=argparse.SUPPRESS)
     a.add_argument("name")
     a.add_argument("--config-json", required=True)
@@ -120,6 +125,11 @@ def _progress_bar(done: int, total: int, result) -> None:
     sys.stderr.flush()
 
 
+def _progress_line(text: str) -> None:
+    sys.stderr.write(f"\r{text:<60}")
+    sys.stderr.flush()
+
+
 def _run(args) -> int:
     from kerberos.io.daemon import run_robot
 
@@ -134,6 +144,18 @@ def _watch(args) -> int:
 
 
 def _bench(args) -> int:
+    if args.what == "predict":
+        from kerberos.bench import predict, predict_plot, predict_report
+
+        result = predict.run(n_shots=args.shots, seed=args.seed, timing_points=args.timing_points,
+                             progress=_progress_line)
+        sys.stderr.write("\n")
+        print(predict_report.format_table(result))
+        if args.json:
+            predict_report.write_json(result, args.json)
+        if args.png:
+            predict_plot.draw(result, args.png)
+        return 0
     if args.what == "frames":
         from kerberos.bench.frames import format_table, run
 

@@ -1,0 +1,47 @@
+"""The prediction benchmark runs end to end on a tiny configuration (behaviour, no timing goals)."""
+
+import json
+
+import cv2
+
+from kerberos import cli
+from kerberos.bench import predict, predict_plot, predict_report
+from kerberos.world.ball_track import MODELS
+
+
+def test_predict_bench_measures_every_model_and_writes_json_and_png(tmp_path):
+    result = predict.run(n_shots=16, seed=3, windows=(5, 10), timing_points=40)
+    for name in MODELS:
+        m = result["models"][name]
+        assert m["us_per_update"] > 0 and m["polyfit_us"] > 0 and m["track_us_per_frame"] > 0
+        assert m["ratio_to_polyfit"] == round(m["us_per_update"] / m["polyfit_us"], 3)
+        assert ("air" in m) == (name != "linear")
+    ground = result["crossing_error_m_at_0_5s"]
+    assert ground["model"]["model"] == "parabolic" and ground["model"]["window"] == 10
+    assert 0.0 <= ground["ground"] < 1.0 and isinstance(ground["met"], bool)
+    lob = result["landing_error_m_at_0_5s"]
+    assert lob["lob"] is None or 0.0 <= lob["lob"] < 2.0
+    counts = result["config"]["counts"]
+    assert counts["ground"] + counts["lob"] == 16 and counts["clearance"] == 4
+    noise = result["config"]["noise"]
+    assert 0.002 < noise["p50_rel"] < 0.02 and noise["p50_rel"] < noise["p95_rel"]
+    rows = result["tables"]["ground_crossing_y"]
+    assert {(r["model"], r["window"]) for r in rows} >= {("linear", 5), ("linear", 10), ("kalman", 10)}
+    assert all(r["p50"] is None or r["p50"] <= r["p95"] or r["p95"] is None for r in rows)
+    table = predict_report.format_table(result)
+    assert "us/update" in table and "crossing y error" in table and "target" in table
+    path = tmp_path / "pred.json"
+    predict_report.write_json(result, path)
+    back = json.loads(path.read_text())
+    assert back["models"]["linear"]["us_per_update"] == result["models"]["linear"]["us_per_update"]
+    png = tmp_path / "pred.png"
+    predict_plot.draw(result, png)
+    assert cv2.imread(str(png)).shape[:2] == (720, 1120)
+
+
+def test_cli_bench_predict(tmp_path, capsys):
+    out = tmp_path / "p.json"
+    assert cli.main(["bench", "predict", "--shots", "8", "--timing-points", "40", "--json", str(out)]) == 0
+    assert "track prediction" in capsys.readouterr().out
+    assert set(json.loads(out.read_text())) >= {"models", "crossing_error_m_at_0_5s", "landing_error_m_at_0_5s",
+                                                "tables", "curves", "config"}
