@@ -43,7 +43,6 @@ class TrackConfig:
     suspect_residual_m: float = 0.15
     reset_sigmas: float = 3.0  # both gates widen to this many of the point's own error sigma_m
     confirm_cos: float = 0.5  # "the same side": cosine between the two points' residuals
-    gate_min_points: int = 5  # a younger track is judged by the reset gate alone
     min_std_m: float = 0.03  # the seed's not-moving check (5.2.3)
     airborne_margin_m: float = 0.10  # a point this far above rolling height is in the air
     fit_gravity: bool = False
@@ -205,8 +204,7 @@ class BallTrack:
             px, py, pz = self.predict(t_ns)
             dz = max(z_m, self.ball_radius_m) - pz if self._model.three_d else 0.0
             residual = (x_m - px, y_m - py, dz)
-            young = len(self._model) < self.cfg.gate_min_points
-            verdict = self._gate.check(point, residual, sigma_m, young)
+            verdict = self._gate.check(point, residual, sigma_m)
             if verdict.action == RESET:
                 self.clear()
                 self.resets += 1

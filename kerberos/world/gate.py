@@ -55,19 +55,15 @@ class ResidualGate:
         """The suspect point held back, if any."""
         return self._pending[0] if self._pending else None
 
-    def check(self, point: Point, residual: Residual, sigma_m: float = 0.0, young: bool = False) -> Verdict:
-        """The verdict on ``point`` whose offset from the track's prediction is ``residual``.
-
-        A ``young`` track (a few points) is judged by the reset gate alone: its own fit is
-        still too uncertain to call a point suspect.
-        """
+    def check(self, point: Point, residual: Residual, sigma_m: float = 0.0) -> Verdict:
+        """The verdict on ``point`` whose offset from the track's prediction is ``residual``."""
         r = math.sqrt(residual[0] ** 2 + residual[1] ** 2 + residual[2] ** 2)
         widen = self.reset_sigmas * sigma_m
         pending, self._pending = self._pending, None
         agrees = pending is not None and self._same_side(pending[1], residual)
         if r > max(self.reset_residual_m, widen):
             return Verdict(RESET, r, (pending[0], point) if agrees else (point,))
-        if not young and r > max(self.suspect_residual_m, widen):
+        if r > max(self.suspect_residual_m, widen):
             if agrees:
                 return Verdict(RESET, r, (pending[0], point))
             self._pending = (point, residual)

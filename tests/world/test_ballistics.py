@@ -106,9 +106,3 @@ def test_gate_far_off_resets_at_once_and_widens_with_the_points_error():
     v = gate.check((1, 0.7, 0.0, R), (0.7, 0.0, 0.0))
     assert v.action == RESET and [p[0] for p in v.restart] == [1]
     assert gate.check((2, 0.7, 0.0, R), (0.7, 0.0, 0.0), sigma_m=0.3).action == ACCEPT
-
-
-def test_gate_on_a_young_track_only_the_reset_gate_applies():
-    gate = _gate()
-    assert gate.check((1, 0.3, 0.0, R), (0.3, 0.0, 0.0), young=True).action == ACCEPT
-    assert gate.check((2, 0.6, 0.0, R), (0.6, 0.0, 0.0), young=True).action == RESET
