@@ -92,17 +92,14 @@ def _stream(n: int, air: bool, r: float, x_line: float) -> list[tuple[bool, tupl
     return out
 
 
-def _per_point_us(stream: list, update: Callable, reset: Callable, repeats: int = 5) -> float:
-    """Median over ``repeats`` of the mean wall time of ``update`` per point, in us."""
-    runs = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for new, p in stream:
-            if new:
-                reset()
-            update(p)
-        runs.append((time.perf_counter() - t0) / len(stream) * 1e6)
-    return float(np.median(runs))
+def _per_point_us(stream: list, update: Callable, reset: Callable) -> float:
+    """Mean wall time of ``update`` per point over the stream, in us."""
+    t0 = time.perf_counter()
+    for new, p in stream:
+        if new:
+            reset()
+        update(p)
+    return (time.perf_counter() - t0) / len(stream) * 1e6
 
 
 def _raw_model(name: str, window: int, r: float) -> tuple[Callable, Callable]:
@@ -125,54 +122,63 @@ def _raw_model(name: str, window: int, r: float) -> tuple[Callable, Callable]:
     return up3, model.clear
 
 
-def _polyfit_us(stream: list, window: int, air: bool, repeats: int = 5) -> float:
+def _polyfit_us(stream: list, window: int, air: bool) -> float:
     """Refitting the same window with numpy.polyfit at every point (array building included).
 
     The fixed-gravity parabola is refitted as lines through x, y and z + g/2 t^2.
     """
-    runs, half_g = [], 0.5 * BallisticsConfig().g_mps2
+    half_g = 0.5 * BallisticsConfig().g_mps2
     win: deque = deque(maxlen=window)
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for new, p in stream:
-            if new:
-                win.clear()
-            win.append(p)
-            a = np.array(win)
-            t = a[:, 0] - a[0, 0]
-            if len(win) >= 3:
-                cols = np.column_stack((a[:, 1], a[:, 2], a[:, 3] + half_g * t * t)) if air else a[:, 1:3]
-                np.polyfit(t, cols, 1)
-        runs.append((time.perf_counter() - t0) / len(stream) * 1e6)
-    return float(np.median(runs))
+    t0 = time.perf_counter()
+    for new, p in stream:
+        if new:
+            win.clear()
+        win.append(p)
+        a = np.array(win)
+        t = a[:, 0] - a[0, 0]
+        if len(win) >= 3:
+            cols = np.column_stack((a[:, 1], a[:, 2], a[:, 3] + half_g * t * t)) if air else a[:, 1:3]
+            np.polyfit(t, cols, 1)
+    return (time.perf_counter() - t0) / len(stream) * 1e6
 
 
-def timing(n: int, x_line: float, r: float, progress=None, window: int = 10) -> dict:
+def _frame_update(track: BallTrack, x_line: float) -> Callable:
+    """One whole ``BallTrack`` frame: gate, model, and the base line crossing."""
+    def update(p):
+        t_ns = int(p[0] * 1e9)
+        track.add(t_ns, p[1], p[2], p[3], 0.01)
+        track.crossing_x(x_line, t_ns)
+    return update
+
+
+def timing(n: int, x_line: float, r: float, progress=None, window: int = 10, rounds: int = 7) -> dict:
     """us per update of each model (window 10) and per ``BallTrack`` frame, against polyfit.
 
-    The figures are for a rolling ball; the models with a height have them for lobs under "air".
+    Each round measures the floor and every model back to back, so that load from other
+    users of the machine hits them alike: the figure is the fastest round, the ratio the
+    median of the rounds' ratios. The figures are for a rolling ball; the models with a
+    height have them for lobs too, under "air".
     """
-    out = {}
+    out: dict[str, dict] = {}
     for air in (False, True):
         pts = _stream(n, air, r, x_line)
-        floor = _polyfit_us(pts, window, air)
-        for name in MODELS:
-            if air and name == "linear":
-                continue
-            us = _per_point_us(pts, *_raw_model(name, window, r))
-            track = BallTrack(TrackConfig(model=name, n_points=window), r)
-
-            def frame_update(p, track=track):
-                t_ns = int(p[0] * 1e9)
-                track.add(t_ns, p[1], p[2], p[3], 0.01)
-                track.crossing_x(x_line, t_ns)
-            frame = _per_point_us(pts, frame_update, track.clear)
-            figures = {"us_per_update": round(us, 2), "polyfit_us": round(floor, 2),
-                       "ratio_to_polyfit": round(us / floor, 3), "track_us_per_frame": round(frame, 2)}
+        names = [m for m in MODELS if not (air and m == "linear")]
+        raw = {m: _raw_model(m, window, r) for m in names}
+        tracks = {m: BallTrack(TrackConfig(model=m, n_points=window), r) for m in names}
+        floor, us, frame = [], {m: [] for m in names}, {m: [] for m in names}
+        for _ in range(rounds):
+            floor.append(_polyfit_us(pts, window, air))
+            for m in names:
+                us[m].append(_per_point_us(pts, *raw[m]))
+                frame[m].append(_per_point_us(pts, _frame_update(tracks[m], x_line), tracks[m].clear))
+        for m in names:
+            figures = {"us_per_update": round(min(us[m]), 2), "polyfit_us": round(min(floor), 2),
+                       "ratio_to_polyfit": round(float(np.median(np.divide(us[m], floor))), 3),
+                       "track_us_per_frame": round(min(frame[m]), 2)}
             if air:
-                out[name]["air"] = figures
+                out[m]["air"] = figures
             else:
-                out[name] = figures
+                out[m] = figures
         if progress:
             progress(f"timing {'air' if air else 'ground'} done")
     return out
