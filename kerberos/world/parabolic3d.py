@@ -12,7 +12,8 @@ The seed cites Kimura's recursive least squares parabolic fit (5.2.1) and built 
   the prediction follows the bounce of the old fit (``BallisticsConfig``);
 - on the floor the same fit's x, y line, carried forward with rolling friction;
 - where it lands and where and how high it crosses a line x = const follow from the state
-  now by ``kerberos.world.ballistics``, across later bounces and the roll.
+  now by ``kerberos.world.ballistics``, across later bounces and the roll (with the
+  configured gravity, also when the fit's own is fitted).
 
 Times are seconds (the caller's time base), positions metres in the field frame.
 """
