@@ -75,17 +75,7 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--topics", default="decision,world_state")
     w.add_argument("--count", type=int, default=0, help="stop after this many messages (0: never)")
     _bus_flags(w)
-    b = sub.add_parser("bench", help="benchmarks, as ratios to a floor measured in the same run")
-    b.add_argument("what", choices=("frames", "vision", "render", "latency"))
-    b.add_argument("--frames", type=_positive_int, default=300)
-    b.add_argument("--shots", type=_positive_int, default=6, help="latency: shots of each realtime match")
-    b.add_argument("--config", type=Path, help="latency: TOML config of the matches")
-    b.add_argument("--real", type=Path, metavar="DIR",
-                   help="vision: also run the ball finder on real images NAME.jpg + NAME.txt (YOLO), recursively")
-    b.add_argument("--table", type=Path, help="vision --real: colour table (kerberos calibrate colors)")
-    b.add_argument("--classifier", type=Path, help="vision --real: ball classifier (kerberos calibrate ball)")
-    b.add_argument("--json", type=Path, help="vision: write the figures as JSON")
-    b.add_argument("--png", type=Path, help="vision --real: draw the detections of a few images into a PNG")
+    _bench_parser(sub)
     _calibrate_parser(sub)
     a = sub.add_parser("actor", help=argparse.SUPPRESS)
     a.add_argument("name")
@@ -214,20 +204,63 @@ def _watch(args) -> int:
     return run_command(lambda: watch(cfg, args.topics.split(","), args.count))
 
 
+def _bench_parser(sub) -> None:
+    b = sub.add_parser("bench", help="benchmarks, as ratios to a floor measured in the same run")
+    what = b.add_subparsers(dest="what", required=True, parser_class=_Parser)
+    for name, text in (("frames", "shared-memory ring against zenoh payloads"), ("render", "the simulator's cameras")):
+        p = what.add_parser(name, help=text)
+        p.add_argument("--frames", type=_positive_int, default=300)
+    v = what.add_parser("vision", help="per-frame vision; --real: the ball finder on real footage")
+    v.add_argument("--frames", type=_positive_int, default=300)
+    v.add_argument("--real", type=Path, metavar="DIR",
+                   help="also run the ball finder on real images NAME.jpg + NAME.txt (YOLO), recursively")
+    v.add_argument("--table", type=Path, help="--real: colour table (kerberos calibrate colors)")
+    v.add_argument("--classifier", type=Path, help="--real: ball classifier (kerberos calibrate ball)")
+    v.add_argument("--json", type=Path, help="write the figures as JSON")
+    v.add_argument("--png", type=Path, help="--real: draw the detections of a few images into a PNG")
+    lat = what.add_parser("latency", help="capture-to-serial-write of the daemon's commands, one process and one each")
+    lat.add_argument("--shots", type=_positive_int, default=6, help="shots of each realtime match")
+    lat.add_argument("--config", type=Path, help="TOML config of the matches")
+    lat.add_argument("--json", type=Path, help="write the figures as JSON")
+    pr = what.add_parser("predict", help="track prediction: cost per update and crossing/landing errors")
+    pr.add_argument("--shots", type=_positive_int, default=400, help="simulated shots")
+    pr.add_argument("--seed", type=int, default=11, help="seed of the shots and the noise")
+    pr.add_argument("--json", type=Path, help="write the figures as JSON")
+    pr.add_argument("--png", type=Path, help="write error against time to impact as PNG")
+    pr.add_argument("--timing-points", type=_positive_int, default=2000, help="points per cost measurement")
+
+
 def _bench(args) -> int:
     if args.what == "frames":
         from kerberos.bench.frames import format_table, run
 
         print(format_table(run(n_frames=args.frames)))
-    elif args.what == "latency":
-        return _bench_latency(args)
     elif args.what == "render":
         from kerberos.bench.pipeline import format_table, run
 
         print(format_table(run(n_frames=args.frames, parts=(args.what,))))
     else:
-        return _bench_vision(args)
+        return {"latency": _bench_latency, "vision": _bench_vision, "predict": _bench_predict}[args.what](args)
     return 0
+
+
+def _bench_predict(args) -> int:
+    from kerberos.bench import predict, predict_plot, predict_report
+
+    result = predict.run(n_shots=args.shots, seed=args.seed, timing_points=args.timing_points,
+                         progress=_progress_line)
+    sys.stderr.write("\n")
+    print(predict_report.format_table(result))
+    if args.json:
+        predict_report.write_json(result, args.json)
+    if args.png:
+        predict_plot.draw(result, args.png)
+    return 0
+
+
+def _progress_line(text: str) -> None:
+    sys.stderr.write(f"\r{text:<60}")
+    sys.stderr.flush()
 
 
 def _bench_latency(args) -> int:
