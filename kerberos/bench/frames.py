@@ -32,7 +32,7 @@ import zenoh
 
 from kerberos.bench._frames_reader import (ACK_TIMEOUT_S, KEY_ACK, KEY_DATA, BenchError,
                                            child_main, zenoh_config)
-from kerberos.io.frames import FrameRing
+from kerberos.io.frames import SHM_DIR, FrameRing
 
 OPTIONS = ("ring", "zenoh_put", "zenoh_put_tcp", "zenoh_shm")
 N_SLOTS = 4
@@ -232,6 +232,7 @@ def run(n_frames: int = 300, width: int = 320, height: int = 240) -> dict:
     that failed carries {"error": message} instead of figures.
     """
     ctx = mp.get_context("spawn")  # never fork: zenoh threads do not survive it
+    zenoh_files = set(SHM_DIR.glob("*.zenoh"))
     conn, child_conn = ctx.Pipe()
     data = _make_frames(width, height)
     nbytes = data[0][0].nbytes
@@ -254,6 +255,10 @@ def run(n_frames: int = 300, width: int = 320, height: int = 240) -> dict:
         if child.is_alive():
             child.terminate()
             child.join(JOIN_TIMEOUT_S)
+        # zenoh's shared memory (the zenoh_put and zenoh_shm options) leaves its segments in
+        # /dev/shm after the sessions close (eclipse-zenoh 1.10): remove the ones this run made
+        for path in set(SHM_DIR.glob("*.zenoh")) - zenoh_files:
+            path.unlink(missing_ok=True)
     return {"machine": _machine(), "frame": {"width": width, "height": height, "channels": 3,
                                              "bytes": nbytes},
             "n_frames": n_frames, "floor": floor, "options": options}

@@ -233,8 +233,8 @@ async def run_match(cfg, shots, progress=None, log_dir=None, verbose: bool = Fal
     lockstep = cfg.launch.clock == "lockstep"
     hall = Hall(cfg, lockstep)
     result = MatchResult(clock=cfg.launch.clock, processes=cfg.launch.processes, seed=cfg.sim.seed)
-    hall.open()
     try:
+        hall.open()  # inside: what a failed open made is closed again
         stack_cfg = hall.stack_config()
         names = [s.name for s in registry.resolve(stack_cfg.launch.actors)]
         scorer = Scorer(cfg, result)
@@ -269,8 +269,8 @@ async def run_hall(cfg, shots, on_ready: Callable[[Hall], None], progress=None) 
     """``kerberos hall``: the hall alone; an outside stack plays on its devices (realtime)."""
     hall = Hall(cfg, lockstep=False)
     result = MatchResult(clock="realtime", processes=cfg.launch.processes, seed=cfg.sim.seed)
-    hall.open()
     try:
+        hall.open()
         names = [s.name for s in registry.resolve(cfg.launch.actors)]
         scorer = Scorer(cfg, result)
         traffic = Traffic(hall.bus, scorer, result)
