@@ -10,10 +10,17 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 from pathlib import Path
 
-from kerberos.stack.signals import install_early_handlers, run_command
+# One thread for numpy's BLAS in every process of ours, set before numpy loads: the per-frame
+# matrices are tiny, and OpenBLAS's idle workers spin (measured: the simulated hall at 160% CPU
+# with them, 75% without, on a 2-core machine). Child processes inherit it.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+from kerberos.stack.signals import install_early_handlers, run_command  # noqa: E402
 
 install_early_handlers()  # first: a SIGTERM during the imports below is a quiet stop too
 

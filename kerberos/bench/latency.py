@@ -23,13 +23,19 @@ import tempfile
 import time
 from pathlib import Path
 
+import msgpack
 import numpy as np
 import zenoh
 
+from kerberos.io import keys
 from kerberos.io.bus import free_tcp_endpoint
 from kerberos.sim.match import run_hall
 from kerberos.sim.shots import seeded_shots
 
+# where the time goes: when each stage's message about a frame is seen, after the frame's capture
+STAGES = (("camera delivers (exposure)", "exposure", "t_ns"), ("grabber publishes the frame", "frame", "t_ns"),
+          ("locator's observation", "ball_stereo", "cause_t_ns"), ("locator's observation", "ball_fisheye", "cause_t_ns"),
+          ("RPS world state", "world_state", "cause_t_ns"), ("planner's drive command", "cmd_drive", "cause_t_ns"))
 HOP_SAMPLES = 400
 HOP_PERIOD_S = 0.005
 HOP_KEY = "kerberos/bench/hop"
@@ -95,13 +101,47 @@ def measure_hop(samples: int = HOP_SAMPLES) -> dict:
             "n": int(hop.size), "lost": samples - int(hop.size)}
 
 
+class StageTrace:
+    """Seen from the hall's session: how long after its frame's capture each stage's message comes."""
+
+    def __init__(self) -> None:
+        self.delays_ms: dict[str, list[float]] = {name: [] for name, _, _ in STAGES}
+
+    def attach(self, bus) -> None:
+        for name, topic, field in STAGES:
+            bus.subscribe_raw(keys.subscription(topic, bus.robot), self._recorder(name, field))
+
+    def _recorder(self, name: str, field: str):
+        out = self.delays_ms[name]
+
+        def on_sample(sample) -> None:  # a zenoh thread: read the stamp, nothing more
+            now = time.monotonic_ns()
+            t = msgpack.unpackb(sample.payload.to_bytes()).get(field, 0)
+            if t:
+                out.append((now - t) / 1e6)
+        return on_sample
+
+    def summary(self) -> dict:
+        return {name: _pcts(v) for name, v in self.delays_ms.items()}
+
+
+def _pcts(values) -> dict:
+    if not values:
+        return {"p50_ms": None, "p99_ms": None, "n": 0}
+    a = np.asarray(values)
+    return {"p50_ms": round(float(np.percentile(a, 50)), 3), "p99_ms": round(float(np.percentile(a, 99)), 3),
+            "n": int(a.size)}
+
+
 async def _match(cfg, shots, processes: bool) -> dict:
     """The hall here, the daemon in a process of its own (its actors in one or one each)."""
+    trace = StageTrace()
     with tempfile.TemporaryDirectory(prefix="kerberos-bench-") as tmp:
         deploy = Path(tmp) / "robot.toml"
         daemon: list[subprocess.Popen] = []
 
         def start_daemon(hall) -> None:
+            trace.attach(hall.bus)
             hall.write_deploy_file(deploy)
             argv = [sys.executable, "-m", "kerberos", "run", "--config", str(deploy)]
             daemon.append(subprocess.Popen(argv + (["--processes"] if processes else []),
@@ -117,7 +157,7 @@ async def _match(cfg, shots, processes: bool) -> dict:
     drive = s["command_latency_ms"].get("drive", {})
     return {"p50_ms": drive.get("p50"), "p99_ms": drive.get("p99"), "n": drive.get("n", 0),
             "pan": s["command_latency_ms"].get("pan"), "kicker": s["command_latency_ms"].get("kicker"),
-            "saves": s["saves"], "goals": s["goals"], "shots": s["shots"]}
+            "stages": trace.summary(), "saves": s["saves"], "goals": s["goals"], "shots": s["shots"]}
 
 
 async def run(cfg, n_shots: int, progress=None) -> dict:
@@ -153,11 +193,21 @@ def format_table(r: dict) -> str:
                      str(m["n"])))
     h = r["hop"]
     rows.append(("floor: one zenoh hop", _f(h["p50_ms"], 3), _f(h["p99_ms"], 3), "1.0", "", str(h["n"])))
-    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
     head = ("capture to serial write of the drive's commands (each names its frame), the daemon in a realtime "
             "match on the simulated hall")
-    return head + "\n" + "\n".join("  ".join(c.rjust(w) if i else c.ljust(w) for i, (c, w) in
-                                             enumerate(zip(row, widths))) for row in rows)
+    stages = [("where the time goes (after capture)", "one p50", "one p99", "each p50", "each p99", "")]
+    for name in dict.fromkeys(n for n, _, _ in STAGES):
+        o, p = r["one"]["stages"][name], r["processes"]["stages"][name]
+        stages.append((name, _f(o["p50_ms"]), _f(o["p99_ms"]), _f(p["p50_ms"]), _f(p["p99_ms"]), ""))
+    stages.append(("drive's serial write", _f(r["one"]["p50_ms"]), _f(r["one"]["p99_ms"]),
+                   _f(r["processes"]["p50_ms"]), _f(r["processes"]["p99_ms"]), ""))
+    return head + "\n" + _table(rows) + "\n\n" + _table(stages)
+
+
+def _table(rows) -> str:
+    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
+    return "\n".join("  ".join(c.rjust(w) if i else c.ljust(w) for i, (c, w) in enumerate(zip(row, widths)))
+                     for row in rows)
 
 
 def _f(v, digits: int = 2) -> str:

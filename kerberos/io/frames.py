@@ -36,6 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
+from kerberos.errors import UserError
+
 log = logging.getLogger(__name__)
 
 SHM_DIR = Path("/dev/shm")
@@ -61,8 +63,8 @@ class FrameRingError(Exception):
     """Base class of frame ring errors."""
 
 
-class FrameRingBusy(FrameRingError):
-    """A segment of that name is owned by a live process."""
+class FrameRingBusy(FrameRingError, UserError):
+    """A segment of that name is owned by a live process (another match or stack of that robot)."""
 
 
 class FrameRingMissing(FrameRingError, FileNotFoundError):
@@ -223,7 +225,8 @@ class FrameRing:
             pass
         owner = _owner_of(path)
         if owner is not None and _pid_alive(*owner):
-            raise FrameRingBusy(f"frame ring {path.name} is owned by live pid {owner[0]}")
+            raise FrameRingBusy(f"frame ring {path.name} is owned by live pid {owner[0]}: another match or "
+                                f"stack runs under this robot name (stop it, or choose another bus.robot)")
         why = "invalid header" if owner is None else f"dead owner pid {owner[0]}"
         log.warning("replacing stale frame ring %s (%s)", path.name, why)
         path.unlink(missing_ok=True)
