@@ -18,11 +18,10 @@ Error handling
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Mapping
 
-LATENCY_WINDOW = 2000  # latency samples kept for the health percentiles
+from kerberos.world.stats import Histogram
 
 
 @dataclass(frozen=True, slots=True)
@@ -58,7 +57,7 @@ class ActorStats:
     errors: int = 0
     refused: int = 0
     frames_torn: int = 0
-    latency_ms: deque = field(default_factory=lambda: deque(maxlen=LATENCY_WINDOW))
+    latency_ms: Histogram = field(default_factory=Histogram)  # every command's, since the start
     extra: dict = field(default_factory=dict)
 
 

@@ -53,7 +53,7 @@ class _BoardActor(Actor):
     def _carried_out(self, cmd) -> None:
         """Record the latency from the capture of the frame that caused ``cmd`` to its write."""
         if self._realtime and cmd.cause_camera != "none":
-            self.stats.latency_ms.append((self.board.link.last_write_ns - cmd.cause_t_ns) / 1e6)
+            self.stats.latency_ms.add((self.board.link.last_write_ns - cmd.cause_t_ns) / 1e6)
 
     async def stop(self) -> None:
         if self.board is not None:

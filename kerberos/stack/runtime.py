@@ -29,8 +29,6 @@ import time
 from collections import deque
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from kerberos.actors.base import Actor, ActorStats, Out, Refused
 from kerberos.io.bus import Bus, Inbox
 from kerberos.io.clock import Clock
@@ -255,14 +253,13 @@ class Supervisor:
 
     def health(self) -> ActorHealth:
         s, c = self.stats, self.inbox.counters
-        lat = np.asarray(s.latency_ms, dtype=float)
-        p50, p99 = (float(np.percentile(lat, 50)), float(np.percentile(lat, 99))) if lat.size else (0.0, 0.0)
+        lat = s.latency_ms
         return ActorHealth(
             t_ns=max(0, self.clock.now_ns()), actor=self.name, state=self.state, device=self.device,
             handled=s.handled, dropped_bad=c.dropped_bad, dropped_overflow=c.dropped_overflow,
             refused=s.refused, frames_torn=s.frames_torn, errors=s.errors, device_losses=self.device_losses,
-            restarts=self.restarts, last_error=self.last_error, latency_n=int(lat.size),
-            latency_p50_ms=p50, latency_p99_ms=p99)
+            restarts=self.restarts, last_error=self.last_error, latency_n=lat.n,
+            latency_p50_ms=lat.percentile(50), latency_p99_ms=lat.percentile(99))
 
     def _publish_health(self) -> None:
         try:
