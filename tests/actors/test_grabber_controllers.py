@@ -12,7 +12,8 @@ from kerberos.actors.grabber import Grabber
 from kerberos.io.cameras import CameraLost
 from kerberos.io.clock import LockstepClock
 from kerberos.io.frames import FrameRing
-from kerberos.io.serial_link import open_board
+from kerberos.io.devices import DeviceLost
+from kerberos.io.serial_link import LOST_AFTER_TIMEOUTS, open_board
 from kerberos.stack.ports import BOARD_CLIENTS
 from kerberos.sim.boards import PanBoard, WheelBoard, open_pty_pair
 from kerberos.sim.keeper import SimKeeper
@@ -119,5 +120,56 @@ async def test_pan_controller_reports_the_head_and_the_commanded_target():
         assert not state.moving and not state.homing
     finally:
         await actor.stop()
+        await actor.board.close()
+        board.close()
+
+
+@pytest.mark.asyncio
+async def test_a_stepper_that_loses_count_is_noticed_and_the_head_re_homed():
+    """Seed 7.1: the stereo camera motor "sometimes returned the wrong angle"."""
+    keeper = SimKeeper(t0_ns=0)
+    actor, board = await _controller(PanController, PanBoard, keeper, "pan_port")
+    r = actor.cfg.robot
+    target = r.pan_home_rad + 0.3
+    t = 0
+
+    async def command():
+        nonlocal t
+        t += 20_000_000
+        keeper.step(t)
+        return (await actor.on_message("cmd_pan", PanCommand(t_ns=t, target_rad=target, **NO_CAUSE), t))[0].msg
+
+    try:
+        for _ in range(30):  # the head gets there
+            state = await command()
+        assert not state.homing and board.offset_steps == 0
+        board.miscount_rate = 1.0  # the next command makes the board lose count
+        state = await command()
+        board.miscount_rate = 0.0
+        assert board.miscounts == 1 and state.homing and actor.stats.extra["pan_glitches"] == 1
+        for _ in range(60):  # homing runs to the switch, then the head goes back to its target
+            state = await command()
+        assert not state.homing and board.offset_steps == 0
+        assert keeper.pan_rad() == pytest.approx(target, abs=r.pan_rad_per_step())  # truly there again
+    finally:
+        await actor.stop()
+        await actor.board.close()
+        board.close()
+
+
+@pytest.mark.asyncio
+async def test_a_board_that_stops_answering_is_a_lost_device():
+    keeper = SimKeeper(pose=(-4.15, 0.0, math.pi / 2), t0_ns=0)
+    actor, board = await _controller(DriveController, WheelBoard, keeper, "wheel_port")
+    try:
+        cmd = DriveCommand(t_ns=0, target_x_m=-4.15, target_y_m=0.2, target_theta_rad=math.pi / 2,
+                           mode="position", max_speed_mps=1.0, **NO_CAUSE)
+        assert await actor.on_message("cmd_drive", cmd, 0)
+        board._stop_reading()  # the board hangs: the line is there, nothing answers
+        outs = [await actor.on_message("cmd_drive", cmd, k) for k in range(1, LOST_AFTER_TIMEOUTS)]
+        assert outs == [[]] * (LOST_AFTER_TIMEOUTS - 1) and actor.stats.errors == LOST_AFTER_TIMEOUTS - 1
+        with pytest.raises(DeviceLost, match="stopped answering"):
+            await actor.on_message("cmd_drive", cmd, 99)
+    finally:
         await actor.board.close()
         board.close()
