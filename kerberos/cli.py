@@ -44,10 +44,13 @@ def _positive_int(text: str) -> int:
 
 def _bus_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
-                   help="zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable)")
+                   help="zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable; a TCP one "
+                        "gets a UDP side on the same port)")
     p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
                    help="zenoh endpoint to connect to (repeatable)")
     p.add_argument("--config", type=Path, help="TOML config (defaults are embedded)")
+    p.add_argument("--user", help="zenoh user name of this session (with --password-file)")
+    p.add_argument("--password-file", type=Path, help="this session's password, or a users file with its line")
 
 
 def _match_flags(p: argparse.ArgumentParser) -> None:
@@ -68,6 +71,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--scenario", type=Path, help='JSON file {"shots": [{"from_m": [..], "velocity_mps": [..]}]}')
     s.add_argument("--report", type=Path, help="write a PNG of the field with shot and keeper paths")
     s.add_argument("--log-dir", type=Path, help="actor process logs (with --processes)")
+    s.add_argument("--open", action="store_true",
+                   help="serve the match without authentication (for generic zenoh tools): anyone may command it")
     _bus_flags(s)
     r = sub.add_parser("run", help="run the robot stack (the daemon's command)")
     r.add_argument("--processes", action="store_true", help="one process per actor (also: launch.processes)")
@@ -77,6 +82,15 @@ def _parser() -> argparse.ArgumentParser:
     _match_flags(h)
     h.add_argument("--scenario", type=Path)
     _bus_flags(h)
+    c = sub.add_parser("coach", help="the coach beside the field: a page with every robot, start and stop")
+    c.add_argument("--http", metavar="HOST:PORT", help="where the page is served (default 127.0.0.1:8080)")
+    c.add_argument("--headless", action="store_true", help="no page: measure what the coach sees")
+    c.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
+    c.add_argument("--json", type=Path, help="write what the coach saw, per robot, as JSON")
+    c.add_argument("--command-every", type=float, metavar="S", help="send a harmless command (the score) every S s")
+    _bus_flags(c)
+    ro = sub.add_parser("router", help="a zenoh router for the team: robots and coaches meet here")
+    _bus_flags(ro)
     w = sub.add_parser("watch", help="print the stack's traffic (decisions, world state) as JSON lines")
     w.add_argument("--robot", default="kerberos")
     w.add_argument("--topics", default="decision,world_state")
@@ -97,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
         logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                             format="%(asctime)s %(name)s %(levelname)s %(message)s")
         commands = {"sim": _sim, "run": _run, "hall": _hall, "watch": _watch, "bench": _bench,
-                    "calibrate": _calibrate, "actor": _actor}
+                    "calibrate": _calibrate, "coach": _coach, "router": _router, "actor": _actor}
         return commands[args.cmd](args)
     except UserError as exc:
         print(f"kerberos: {exc}", file=sys.stderr)
@@ -114,6 +128,10 @@ def _load_config(args, extra: dict):
         over["bus.listen"] = args.listen
     if getattr(args, "connect", None):
         over["bus.connect"] = args.connect
+    if getattr(args, "user", None):
+        over["bus.user"] = args.user
+    if getattr(args, "password_file", None):
+        over["bus.password_file"] = str(args.password_file)
     if getattr(args, "config", None):
         return config_mod.load_file(args.config, over)
     return config_mod.load(None, over)
@@ -142,6 +160,8 @@ def _sim(args) -> int:
     extra = {"launch.clock": args.clock} if args.clock else {}
     if args.processes:
         extra["launch.processes"] = True
+    if args.open:
+        extra["bus.open"] = True
     cfg = _match_config(args, extra)
     shots = _shots(args, cfg)
     if args.log_dir:
@@ -202,6 +222,26 @@ def _run(args) -> int:
 
     cfg = _load_config(args, {"launch.processes": True} if args.processes else {})
     return run_command(lambda: run_robot(cfg, args.verbose))
+
+
+def _coach(args) -> int:
+    from kerberos.stack.coach import run_coach
+
+    extra = {k: v for k, v in (("coach.http", args.http), ("coach.duration_s", args.duration),
+                               ("coach.command_every_s", args.command_every)) if v is not None}
+    if args.headless:
+        extra["coach.headless"] = True
+    if args.json and not args.headless:
+        raise UserError("--json goes with --headless")
+    cfg = _load_config(args, extra)
+    return run_command(lambda: run_coach(cfg, args.json))
+
+
+def _router(args) -> int:
+    from kerberos.stack.coach import run_router
+
+    cfg = _load_config(args, {})
+    return run_command(lambda: run_router(cfg))
 
 
 def _watch(args) -> int:

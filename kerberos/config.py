@@ -18,7 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from kerberos.errors import ConfigError
-from kerberos.io.bus import BusConfig
+from kerberos.io.link import BusConfig
+from kerberos.world.coordinator import CoordinatorConfig
 from kerberos.world.drive import DriveConfig
 from kerberos.world.field import FieldConfig
 from kerberos.world.planner import PlannerConfig
@@ -101,6 +102,17 @@ class SimConfig:
 
 
 @dataclass(frozen=True, slots=True)
+class CoachConfig:
+    """The coach beside the field (``kerberos coach``)."""
+
+    http: str = "127.0.0.1:8080"  # where its page is served
+    headless: bool = False  # no page: for measurements (--headless --duration --json)
+    duration_s: float = 0.0  # headless: stop after this long (0: until a signal)
+    command_every_s: float = 0.0  # headless: a harmless command (the score) this often, to measure commands
+    coordinator: CoordinatorConfig = _field(default_factory=CoordinatorConfig)
+
+
+@dataclass(frozen=True, slots=True)
 class KerberosConfig:
     bus: BusConfig = _field(default_factory=BusConfig)
     launch: LaunchConfig = _field(default_factory=LaunchConfig)
@@ -112,6 +124,7 @@ class KerberosConfig:
     planner: PlannerConfig = _field(default_factory=PlannerConfig)
     drive: DriveConfig = _field(default_factory=DriveConfig)
     sim: SimConfig = _field(default_factory=SimConfig)
+    coach: CoachConfig = _field(default_factory=CoachConfig)
 
 
 def load(text: str | None = None, overrides: dict[str, Any] | None = None) -> KerberosConfig:

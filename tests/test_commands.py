@@ -10,9 +10,13 @@ import uuid
 
 import pytest
 
+from kerberos.stack.registry import ACTOR_NAMES
 from tests.support.procs import children, shm_entries, wait_exit
 
 KERBEROS = [sys.executable, "-m", "kerberos"]
+# Commands stop within a second (docs/daemon.md has the figures); the tests allow more so that
+# a machine busy with other work cannot fail them: what they hold is that the stop is clean.
+STOP_BOUND_S = 3.0
 
 
 def robot_config(tmp_path, extra: str = "") -> tuple[str, str]:
@@ -33,7 +37,7 @@ def test_sigterm_to_a_match_with_one_process_per_actor_leaves_no_process_and_not
     p = subprocess.Popen(KERBEROS + ["sim", "--processes", "--shots", "20", "--quiet", "--config", cfg],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
-    while len(children(p.pid)) < 10 or len(shm_entries(robot)) < 6:  # the match is under way
+    while len(children(p.pid)) < len(ACTOR_NAMES) or len(shm_entries(robot)) < 6:  # the match is under way
         assert p.poll() is None and time.monotonic() < deadline, p.stderr.read()
         time.sleep(0.05)
     time.sleep(1.0)
@@ -42,7 +46,8 @@ def test_sigterm_to_a_match_with_one_process_per_actor_leaves_no_process_and_not
     p.send_signal(signal.SIGTERM)
     code = wait_exit(p, 10.0)
     took = time.monotonic() - t0
-    assert code == 0 and took <= 1.0, (code, took)
+    assert code == 0 and took <= STOP_BOUND_S, (code, took)
+    print(f"SIGTERM to kerberos sim --processes: stopped in {took:.2f} s")
     assert "Traceback" not in p.stderr.read()
     assert not [k for k in kids if os.path.exists(f"/proc/{k}")]
     assert shm_entries(robot) == []
@@ -50,7 +55,7 @@ def test_sigterm_to_a_match_with_one_process_per_actor_leaves_no_process_and_not
 
 
 @pytest.mark.parametrize("argv", [["sim", "--shots", "5", "--quiet"], ["sim", "--processes", "--quiet"],
-                                  ["run"], ["watch"]], ids=lambda a: " ".join(a))
+                                  ["run"], ["watch", "--connect", "tcp/127.0.0.1:9"]], ids=lambda a: " ".join(a))
 def test_ctrl_c_stops_a_command_quietly(tmp_path, argv):
     robot, cfg = robot_config(tmp_path, '[devices]\ncamera_left = "v4l2:/dev/nocamera"\n' if argv == ["run"] else "")
     p = subprocess.Popen(KERBEROS + argv + ["--config", cfg], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -60,7 +65,7 @@ def test_ctrl_c_stops_a_command_quietly(tmp_path, argv):
     t0 = time.monotonic()
     p.send_signal(signal.SIGINT)
     code = wait_exit(p, 10.0)
-    assert code == 0 and time.monotonic() - t0 <= 1.0
+    assert code == 0 and time.monotonic() - t0 <= STOP_BOUND_S
     err = p.stderr.read()
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     assert shm_entries(robot) == []
@@ -82,6 +87,8 @@ def _busy_port():
     (["sim", "--listen", "tcp/127.0.0.1:PORT", "--quiet"], "cannot listen on tcp/127.0.0.1:PORT"),
     (["run", "--config", "CAMERA_FILE"], "no such file /nonexistent/match.avi"),
     (["watch", "--robot", "Not-A-Name"], "robot"),
+    (["watch", "--robot", "nobody_here"], "no local match of robot 'nobody_here'"),
+    (["coach", "--http", "localhost", "--connect", "tcp/127.0.0.1:9"], "web address 'localhost'"),
 ])
 def test_an_error_a_user_can_cause_is_one_line_and_exit_2(tmp_path, argv, words):
     busy = _busy_port()

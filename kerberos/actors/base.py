@@ -45,6 +45,13 @@ class BoardPort:
     board: str  # "wheel" | "pan" | "kicker"
 
 
+@dataclass(frozen=True, slots=True)
+class WebPort:
+    """A web page the actor serves (``HOST:PORT``): the coach's."""
+
+    address: str
+
+
 class Refused(Exception):
     """A message the actor cannot use: counted and dropped at the actor's edge."""
 
@@ -65,7 +72,7 @@ class Actor:
     name: ClassVar[str] = "actor"
     consumes: tuple[tuple[str, Mapping[str, str]], ...] = ()
     produces: tuple[str, ...] = ()
-    ports: Mapping[str, CameraPort | BoardPort] = {}
+    ports: Mapping[str, CameraPort | BoardPort | WebPort] = {}
     tick_period_s: float | None = None  # realtime only: lockstep actors are event-driven
     tick_in_lockstep: bool = False
 

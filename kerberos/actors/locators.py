@@ -11,49 +11,13 @@ from __future__ import annotations
 
 import dataclasses
 
-from kerberos.actors.base import Actor, Out, Refused
+from kerberos.actors.base import Actor, Out
 from kerberos.io.datasets import load_ball_classifier, load_color_table, load_stereo_calibration
-from kerberos.io.frames import FrameRing, FrameRingError, ring_name
+from kerberos.actors.rings import RingReader
 from kerberos.world.pairing import StereoPairer
 from kerberos.world.pan import PanTracker
 from kerberos.world.vision.colors import ColorTable
 from kerberos.world.vision.locate import FisheyeBallLocator, StereoBallLocator, not_seen
-
-
-class _RingReader:
-    """Attach camera rings lazily (a grabber may start after its readers) and again when a
-    restarted grabber made its ring anew."""
-
-    def __init__(self, robot: str) -> None:
-        self.robot = robot
-        self.rings: dict[str, FrameRing] = {}
-
-    def view(self, ref):
-        """The frame's zero-copy view, None if it is gone already; Refused if it cannot be ours."""
-        ring = self._ring(ref.camera)
-        if ring.replaced():
-            ring.close()
-            ring = self._ring(ref.camera, fresh=True)
-        if (ref.width_px, ref.height_px) != (ring.width, ring.height):
-            raise Refused(f"frame {ref.width_px}x{ref.height_px} for a {ring.width}x{ring.height} ring")
-        if ref.slot != ring.slot_of(ref.seq):
-            raise Refused(f"frame {ref.seq} named slot {ref.slot} of a {ring.n_slots}-slot ring")
-        return ring.read(ref.seq, ref.slot)
-
-    def _ring(self, camera: str, fresh: bool = False) -> FrameRing:
-        ring = None if fresh else self.rings.get(camera)
-        if ring is None:
-            try:
-                ring = self.rings[camera] = FrameRing.attach(ring_name(self.robot, camera))
-            except FrameRingError as exc:
-                self.rings.pop(camera, None)
-                raise Refused(str(exc)) from None
-        return ring
-
-    def close(self) -> None:
-        for r in self.rings.values():
-            r.close()
-        self.rings.clear()
 
 
 class StereoLocator(Actor):
@@ -63,7 +27,7 @@ class StereoLocator(Actor):
 
     def __init__(self, cfg) -> None:
         super().__init__(cfg)
-        self.reader: _RingReader | None = None
+        self.reader: RingReader | None = None
 
     async def start(self, ctx) -> None:
         c = self.cfg
@@ -77,7 +41,7 @@ class StereoLocator(Actor):
         self.pairer = StereoPairer.for_frame_period(v.frame_period_ns)
         self.pan = PanTracker(c.robot.pan_home_rad, c.robot.pan_max_speed_radps, c.robot.pan_accel_radps2,
                               c.vision.pan_latency_ms / 1e3)
-        self.reader = _RingReader(ctx.bus.robot)
+        self.reader = RingReader(ctx.bus.robot)
 
     async def on_message(self, topic, msg, now_ns):
         if topic == "pan_state":
@@ -115,7 +79,7 @@ class FisheyeLocator(Actor):
 
     def __init__(self, cfg) -> None:
         super().__init__(cfg)
-        self.reader: _RingReader | None = None
+        self.reader: RingReader | None = None
 
     async def start(self, ctx) -> None:
         c = self.cfg
@@ -123,7 +87,7 @@ class FisheyeLocator(Actor):
         self.core = FisheyeBallLocator(c.robot, c.field, table,
                                        min_area_px=c.vision.fisheye_min_area_px,
                                        min_roundness=c.vision.fisheye_min_roundness)
-        self.reader = _RingReader(ctx.bus.robot)
+        self.reader = RingReader(ctx.bus.robot)
 
     async def on_message(self, topic, msg, now_ns):
         v = self.reader.view(msg)

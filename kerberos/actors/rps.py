@@ -9,7 +9,7 @@ from kerberos.world.rps import RPS
 
 class RPSKeeper(Actor):
     name = "rps"
-    consumes = (("ball_stereo", {}), ("ball_fisheye", {}), ("odometry", {}), ("pan_state", {}))
+    consumes = (("ball_stereo", {}), ("ball_fisheye", {}), ("odometry", {}), ("pan_state", {}), ("team_ball", {}))
     produces = ("world_state",)
 
     def __init__(self, cfg) -> None:
@@ -23,5 +23,8 @@ class RPSKeeper(Actor):
             return []
         if topic == "pan_state":
             self.core.on_pan(msg)
+            return []
+        if topic == "team_ball":
+            self.core.on_team_ball(msg, now_ns)
             return []
         return [Out("world_state", self.core.on_ball(msg, now_ns))]

@@ -29,7 +29,7 @@ import zenoh
 
 from kerberos.io import keys
 from kerberos.io.bus import free_tcp_endpoint
-from kerberos.sim.match import run_hall
+from kerberos.sim.match import StackFailed, run_hall
 from kerberos.sim.shots import seeded_shots
 
 # where the time goes: when each stage's message about a frame is seen, after the frame's capture
@@ -145,10 +145,13 @@ async def _match(cfg, shots, processes: bool) -> dict:
             hall.write_deploy_file(deploy)
             argv = [sys.executable, "-m", "kerberos", "run", "--config", str(deploy)]
             daemon.append(subprocess.Popen(argv + (["--processes"] if processes else []),
-                                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+                                           stdout=subprocess.DEVNULL, stderr=open(Path(tmp) / "run.err", "wb")))
 
         try:
             result = await run_hall(cfg, shots, start_daemon)
+        except StackFailed as exc:
+            err = (Path(tmp) / "run.err").read_text().strip().splitlines()
+            raise StackFailed(f"{exc}; the daemon said: {err[-1] if err else 'nothing'}") from None
         finally:
             for p in daemon:
                 p.send_signal(signal.SIGTERM)

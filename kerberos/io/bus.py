@@ -13,9 +13,7 @@ unless configured: peers find each other through ``listen``/``connect`` endpoint
 from __future__ import annotations
 
 import asyncio
-import json
 import logging
-import socket
 from collections import deque
 from dataclasses import dataclass
 
@@ -23,31 +21,11 @@ import zenoh
 
 from kerberos.errors import UserError
 from kerberos.io import codec, keys
+from kerberos.io.link import BusConfig, check_endpoint, free_tcp_endpoint  # noqa: F401 (the bus's config)
 from kerberos.io.ratelog import RateLimitedLog
 
 log = logging.getLogger(__name__)
 _rlog = RateLimitedLog(log)
-
-LINK_PROTOCOLS = ("tcp", "udp", "tls", "quic", "ws", "unixsock-stream", "unixpipe", "serial", "vsock")
-
-
-class BusError(UserError):
-    """The bus cannot be opened as configured (a port in use, an endpoint zenoh refuses)."""
-
-
-def free_tcp_endpoint() -> str:
-    """A loopback TCP endpoint on a port the kernel says is free now."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return f"tcp/127.0.0.1:{s.getsockname()[1]}"
-
-
-def check_endpoint(ep: str) -> None:
-    """Raise ValueError unless ``ep`` is zenoh endpoint syntax: ``proto/address[?params]``."""
-    proto, sep, address = ep.partition("/")
-    if not sep or proto not in LINK_PROTOCOLS or not address.split("?")[0].split("#")[0]:
-        raise ValueError(f"bus endpoint {ep!r} is not a zenoh endpoint: use PROTO/ADDRESS with PROTO one of "
-                         f"{', '.join(LINK_PROTOCOLS)} (e.g. tcp/127.0.0.1:7447)")
 
 _PRIORITY = {
     "real_time": zenoh.Priority.REAL_TIME,
@@ -59,38 +37,8 @@ _PRIORITY = {
 }
 
 
-@dataclass(frozen=True, slots=True)
-class BusConfig:
-    """How this process joins the zenoh network."""
-
-    robot: str = "kerberos"
-    mode: str = "peer"
-    listen: tuple[str, ...] = ()
-    connect: tuple[str, ...] = ()
-    multicast_scouting: bool = False
-    user: str = ""  # zenoh usrpwd credentials; empty: no authentication
-    password: str = ""
-
-    def __post_init__(self) -> None:
-        if not keys.NAME_RE.match(self.robot):
-            raise ValueError(f"bus.robot {self.robot!r} must be lower_snake_case (it is part of every key)")
-        if self.mode not in ("peer", "client", "router"):
-            raise ValueError(f"bus.mode must be peer, client or router, got {self.mode!r}")
-        for ep in (*self.listen, *self.connect):
-            check_endpoint(ep)
-
-    def zenoh_config(self) -> zenoh.Config:
-        c = zenoh.Config()
-        c.insert_json5("mode", json.dumps(self.mode))
-        # frames travel in our own rings; zenoh's shared memory would only leave files in /dev/shm
-        c.insert_json5("transport/shared_memory/enabled", "false")
-        c.insert_json5("scouting/multicast/enabled", json.dumps(self.multicast_scouting))
-        c.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
-        c.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
-        if self.user:
-            c.insert_json5("transport/auth/usrpwd/user", json.dumps(self.user))
-            c.insert_json5("transport/auth/usrpwd/password", json.dumps(self.password))
-        return c
+class BusError(UserError):
+    """The bus cannot be opened as configured (a port in use, an endpoint zenoh refuses)."""
 
 
 @dataclass
@@ -199,24 +147,34 @@ class Bus:
             raise RuntimeError("bus is not open")
         return self._session
 
-    def publish(self, topic: str, msg, **parts: str) -> None:
-        """Encode and publish ``msg`` on the concrete key of ``topic``."""
-        k = keys.key(topic, self.robot, **parts)
-        pub = self._pubs.get(k)
-        if pub is None:
-            t = keys.TOPICS[topic]
-            cc = zenoh.CongestionControl.BLOCK if t.kind == "command" else zenoh.CongestionControl.DROP
-            pub = self.session.declare_publisher(k, priority=_PRIORITY[t.priority],
-                                                 congestion_control=cc, express=True)
-            self._pubs[k] = pub
+    def publish(self, topic: str, msg, robot: str | None = None, **parts: str) -> None:
+        """Encode and publish ``msg`` on the concrete key of ``topic`` (of this robot, or ``robot``)."""
+        k = keys.key(topic, robot or self.robot, **parts)
+        pub = self._pubs.get(k) or self._publisher(topic, k)
         if not isinstance(msg, keys.TOPICS[topic].type):
             raise TypeError(f"{topic} carries {keys.TOPICS[topic].type.__name__}, not {type(msg).__name__}")
         pub.put(codec.encode(msg))
         self.counters.published += 1
 
-    def subscribe(self, topic: str, inbox: Inbox, **parts: str):
+    def _publisher(self, topic: str, k: str):
+        t = keys.TOPICS[topic]
+        block = t.kind == "command" and not t.lossy  # a lossy link must never hold the sender
+        pub = self.session.declare_publisher(
+            k, priority=_PRIORITY[t.priority], express=True,
+            congestion_control=zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP,
+            reliability=zenoh.Reliability.BEST_EFFORT if t.lossy else zenoh.Reliability.RELIABLE)
+        self._pubs[k] = pub
+        return pub
+
+    def has_subscribers(self, topic: str, robot: str | None = None, **parts: str) -> bool:
+        """Does anyone listen on ``topic`` now (zenoh's matching status)? To send only when asked."""
+        k = keys.key(topic, robot or self.robot, **parts)
+        return (self._pubs.get(k) or self._publisher(topic, k)).matching_status.matching
+
+    def subscribe(self, topic: str, inbox: Inbox, robot: str | None = None, **parts: str):
         """Deliver decoded ``topic`` messages (wildcards for missing parts) into ``inbox``.
 
+        ``robot``: this bus's robot by default; ``keys.ANY_ROBOT`` hears every robot.
         Returns the subscriber, for ``unsubscribe``.
         """
         t = keys.TOPICS[topic]
@@ -229,7 +187,7 @@ class Bus:
             except RuntimeError:
                 pass  # loop already closed during shutdown
 
-        sub = self.session.declare_subscriber(keys.subscription(topic, self.robot, **parts), on_sample)
+        sub = self.session.declare_subscriber(keys.subscription(topic, robot or self.robot, **parts), on_sample)
         self._subs.append(sub)
         return sub
 

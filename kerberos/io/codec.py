@@ -81,6 +81,10 @@ def _as_str(v) -> str:
     return str(v)
 
 
+def _as_bytes(v) -> bytes:
+    return bytes(v)
+
+
 @cache
 def _schema(cls) -> tuple:
     """(name, converter, checker) for every field of a message class, built once per class."""
@@ -88,7 +92,7 @@ def _schema(cls) -> tuple:
     rows = []
     for f in dataclasses.fields(cls):
         t = hints[f.name]
-        conv = {int: _as_int, float: _as_float, bool: _as_bool, str: _as_str}[t]
+        conv = {int: _as_int, float: _as_float, bool: _as_bool, str: _as_str, bytes: _as_bytes}[t]
         rows.append((f.name, conv, _checker(cls.__name__, t, f.metadata)))
     return tuple(rows)
 
@@ -103,6 +107,12 @@ def _checker(cls_name: str, t: type, meta):
         if t is bool:
             if not isinstance(v, bool):
                 raise DecodeError(f"{where}: expected bool, got {type(v).__name__}")
+            return v
+        if t is bytes:
+            if not isinstance(v, bytes):
+                raise DecodeError(f"{where}: expected bytes, got {type(v).__name__}")
+            if len(v) > max_len:
+                raise DecodeError(f"{where}: longer than {max_len} bytes")
             return v
         if t is str:
             if not isinstance(v, str):

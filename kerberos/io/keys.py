@@ -8,7 +8,11 @@ Every topic has a message type, a kind and a priority:
   actor consumes them; the drivers behind an actor's ports and the runner's clock do;
 - ``liveliness`` keys are zenoh liveliness tokens, one per running actor;
 - priority and congestion control are zenoh's: sensors are dropped under congestion,
-  commands block briefly rather than vanish.
+  commands block briefly rather than vanish;
+- ``lossy`` topics cross the coach's wireless link (``kerberos/<robot>/coach/...``): sent
+  best effort (on the link's UDP side, where there is one), dropped under congestion,
+  never blocking, each sample standing on its own (docs/network.md). Their priorities are
+  below every control topic's.
 
 Subscribe with wildcards (``subscription``); never publish on one.
 """
@@ -31,6 +35,8 @@ class Topic:
     kind: str  # "sensor" | "command" | "device" | "liveliness"
     priority: str  # "real_time" | "interactive_high" | "data_high" | "data" | "data_low" | "background"
     depth: int = 4  # inbox depth for subscribers
+    lossy: bool = False  # crosses the coach's link: best effort, never blocks
+    producer: str = "robot"  # who publishes it: a robot's actors, the coach's, or every runner ("runner")
 
 
 TOPICS: dict[str, Topic] = {t.name: t for t in (
@@ -47,9 +53,23 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
     Topic("cmd_drive", "kerberos/{robot}/cmd/drive", m.DriveCommand, "command", "real_time", 8),
     Topic("cmd_pan", "kerberos/{robot}/cmd/pan", m.PanCommand, "command", "real_time", 8),
     Topic("cmd_kick", "kerberos/{robot}/cmd/kick", m.KickCommand, "command", "real_time", 8),
-    Topic("health", "kerberos/{robot}/health/{actor}", m.ActorHealth, "sensor", "data_low", 16),
-    Topic("alive", "kerberos/{robot}/alive/{actor}", None, "liveliness", "data_low"),
+    Topic("health", "kerberos/{robot}/health/{actor}", m.ActorHealth, "sensor", "data_low", 16, producer="runner"),
+    Topic("alive", "kerberos/{robot}/alive/{actor}", None, "liveliness", "data_low", producer="runner"),
+    Topic("game_state", "kerberos/{robot}/game/state", m.GameState, "sensor", "data", 2),
+    Topic("coach_view", "kerberos/{robot}/coach/view", m.RobotView, "sensor", "data_low", 4, lossy=True),
+    Topic("thumbnail", "kerberos/{robot}/coach/thumbnail", m.Thumbnail, "sensor", "background", 1, lossy=True),
+    Topic("team_ball", "kerberos/{robot}/coach/team_ball", m.TeamBall, "sensor", "data_low", 1, lossy=True,
+          producer="coach"),
+    Topic("coach_cmd", "kerberos/{robot}/coach/cmd", m.CoachCommand, "command", "data", 16, lossy=True,
+          producer="coach"),
 )}
+
+ANY_ROBOT = "*"  # the robot part of a subscription that hears every robot (the coach)
+
+
+def robot_of(key_expr: str) -> str:
+    """The robot a concrete key belongs to: ``kerberos/<robot>/...``."""
+    return key_expr.split("/", 2)[1]
 
 
 def key(topic: str, robot: str, **parts: str) -> str:
@@ -65,4 +85,6 @@ def subscription(topic: str, robot: str, **parts: str) -> str:
     """A key expression to subscribe to; missing parts become ``*`` wildcards."""
     t = TOPICS[topic]
     fill = {p: parts.get(p, "*") for p in ("camera", "actor") if "{" + p + "}" in t.key}
+    if robot != ANY_ROBOT and not NAME_RE.match(robot):
+        raise ValueError(f"robot {robot!r} must be lower_snake_case")
     return t.key.format(robot=robot, **fill)

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from kerberos import config as config_mod
+from kerberos.io import credentials
 from kerberos.io.bus import Bus, free_tcp_endpoint
 from kerberos.io.frames import FrameRing, cleanup_stale, ring_name
 from kerberos.sim.boards import BoardThread, KickerBoard, PanBoard, WheelBoard, open_pty_pair
@@ -59,8 +60,10 @@ class Hall:
                     for _ in range(c.sim.opponents))
         self.world = SimWorld(c.field, c.robot, self.keeper, self.t0_ns, int(c.sim.physics_dt_ms * 1e6), opp)
         self.renderer = Renderer(c.field, c.robot, seed=c.sim.seed, noise_sigma=c.sim.noise_sigma)
-        self.endpoint = c.bus.listen[0] if c.bus.listen else free_tcp_endpoint()
-        self.bus = Bus(dataclasses.replace(c.bus, listen=(self.endpoint, *c.bus.listen[1:]), mode="router"))
+        # the hall's router: the stack's sessions join it on a loopback endpoint of its own, a
+        # coach on the --listen endpoints; both authenticated (robot, coach), unless --open
+        self.endpoint = free_tcp_endpoint()
+        self.bus = Bus(dataclasses.replace(_secured(c.bus), listen=(self.endpoint, *c.bus.listen), mode="router"))
         self.sensors: dict[str, FrameRing] = {}
         # realtime: the boards answer on a thread of their own; this lock keeps the world whole
         self.world_lock = threading.RLock()
@@ -88,6 +91,8 @@ class Hall:
             self.ports[f"{name}_port"] = slave
         self.world.board_ticks = [b.tick for b in self.boards.values()]
         self.bus.open()
+        # local coaches find the match here (kerberos coach, kerberos watch with no flags)
+        credentials.advertise(self.cfg.bus.robot, [*self.cfg.bus.listen, self.endpoint])
         if self.lockstep:  # the barrier waits on the boards from this loop
             for b in self.boards.values():
                 b.start()
@@ -99,6 +104,7 @@ class Hall:
             sys.setswitchinterval(BOARD_SWITCH_INTERVAL_S)
 
     def close(self) -> None:
+        credentials.withdraw(self.cfg.bus.robot)
         if self._board_thread is not None:
             self._board_thread.stop()
         for b in self.boards.values():
@@ -114,7 +120,7 @@ class Hall:
             c, devices=dataclasses.replace(c.devices, camera_left="sim", camera_right="sim", camera_fisheye="sim",
                                            **self.ports),
             vision=dataclasses.replace(c.vision, pan_latency_ms=c.sim.latency_ms if self.lockstep else 0.0),
-            bus=dataclasses.replace(c.bus, listen=(), connect=(self.endpoint,), mode="client"))
+            bus=self.bus.cfg.for_child(self.endpoint))
 
     def write_deploy_file(self, path) -> None:
         """``stack_config()`` as a TOML deploy file for ``kerberos run --config PATH``."""
@@ -151,3 +157,15 @@ class Hall:
         wall_ns = time.monotonic_ns()
         self.bus.publish("exposure", Exposure(camera=cam, seq=seq, t_ns=t_ns), camera=cam)
         return wall_ns
+
+
+def _secured(bus):
+    """The hall's bus: authentication and access rules with the local users, unless opened."""
+    if bus.open:
+        log.warning("robot %s is served without authentication (bus.open): anyone who reaches %s may "
+                    "read it and command it", bus.robot, ", ".join(bus.listen) or "its endpoint")
+        return bus
+    if bus.users_file:
+        return bus
+    users = credentials.local_users()
+    return dataclasses.replace(bus, users_file=str(users.path), acl=True, user="robot", password_file=str(users.path))

@@ -275,14 +275,17 @@ async def run_hall(cfg, shots, on_ready: Callable[[Hall], None], progress=None) 
         scorer = Scorer(cfg, result)
         traffic = Traffic(hall.bus, scorer, result)
         match = MatchPlay(hall, traffic, scorer, result)
-        async with asyncio.TaskGroup() as tg:
-            traffic_task = tg.create_task(traffic.run(), name="traffic")
-            on_ready(hall)
-            await match.wait_for_stack(names)
-            await match.play(shots, progress)
-            await _settle_health(traffic, cfg)
-            _collect(result, hall, traffic)
-            traffic_task.cancel()
+        try:
+            async with asyncio.TaskGroup() as tg:
+                traffic_task = tg.create_task(traffic.run(), name="traffic")
+                on_ready(hall)
+                await match.wait_for_stack(names)
+                await match.play(shots, progress)
+                await _settle_health(traffic, cfg)
+                _collect(result, hall, traffic)
+                traffic_task.cancel()
+        except BaseExceptionGroup as eg:
+            _raise_plain(eg)
     finally:
         hall.close()
     return result

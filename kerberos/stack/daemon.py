@@ -22,7 +22,9 @@ import logging
 import os
 import sys
 import time
+from pathlib import Path
 
+from kerberos.errors import UserError
 from kerberos.io.bus import Bus, Inbox, free_tcp_endpoint
 from kerberos.io.clock import MonotonicClock
 from kerberos.io.frames import cleanup_stale
@@ -43,8 +45,14 @@ def _bus_configs(cfg):
         return cfg.bus, None
     local = free_tcp_endpoint()
     own = dataclasses.replace(cfg.bus, mode="router", listen=(*cfg.bus.listen, local))
-    child = dataclasses.replace(cfg.bus, mode="client", listen=(), connect=(local,))
-    return own, child
+    if own.user and not own.users_file:
+        # zenoh refuses every incoming session of one that has credentials but no dictionary:
+        # the children authenticate against the users file this session's password is in
+        if not own.password_file or ":" not in Path(own.password_file).expanduser().read_text():
+            raise UserError("with one process per actor and bus.user, name the users file: bus.users_file "
+                            "(or a bus.password_file of user:password lines)")
+        own = dataclasses.replace(own, users_file=own.password_file)
+    return own, own.for_child(local)
 
 
 async def run_robot(cfg, verbose: bool = False) -> int:

@@ -35,7 +35,7 @@ from kerberos.io.clock import LockstepClock, MonotonicClock
 from kerberos.io.notify import without_notify_env
 from kerberos.io.ratelog import RateLimitedLog
 from kerberos.stack import registry
-from kerberos.stack.runtime import HEALTHY_RESET_S, RESTART_BACKOFF_MAX_S, RestartLimitExceeded, Supervisor
+from kerberos.stack.runtime import HEALTHY_RESET_S, RESTART_BACKOFF_MAX_S, RestartLimitExceeded, Supervisor, raise_plain
 from kerberos.stack.signals import run_command
 from kerberos.world.messages import SimClock
 
@@ -73,24 +73,25 @@ def follow_sim_clock(bus: Bus, clock: LockstepClock) -> None:
 
 
 async def _until_first_failure(coros) -> None:
-    """Run the coroutines together; the first RestartLimitExceeded is raised as itself."""
+    """Run the coroutines together; the first RestartLimitExceeded or UserError is raised as itself."""
     try:
         async with asyncio.TaskGroup() as tg:
             for name, coro in coros:
                 tg.create_task(coro, name=name)
     except BaseExceptionGroup as eg:
-        limit = eg.subgroup(RestartLimitExceeded)
-        if limit is not None:
-            raise limit.exceptions[0] from None
-        raise
+        raise_plain(eg)
 
 
 class LocalStack:
-    """The actors of ``names`` (empty: all) supervised in this process, on one bus."""
+    """The actors of ``names`` (empty: all of the registry) supervised in this process, on one bus.
 
-    def __init__(self, cfg, bus: Bus, clock, names=()) -> None:
-        specs = registry.resolve(tuple(names) or cfg.launch.actors)
-        registry.check_graph(specs, cfg)
+    ``side``: a robot's stack (the registry of kerberos.stack.registry) or the coach's.
+    """
+
+    def __init__(self, cfg, bus: Bus, clock, names=(), side: str = "robot") -> None:
+        reg = registry.REGISTRIES[side]
+        specs = registry.resolve(tuple(names) or (cfg.launch.actors if side == "robot" else ()), reg)
+        registry.check_graph(specs, cfg, side)
         self.supervisors = [Supervisor(s, cfg, bus, clock) for s in specs]
 
     async def run(self) -> None:

@@ -11,7 +11,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from kerberos.actors.base import Actor, CameraPort
+from kerberos.actors.coach_link import CoachLink
 from kerberos.actors.controllers import DriveController, KickerController, PanController
+from kerberos.actors.coordinator import CoordinatorActor
+from kerberos.actors.game import GameActor
 from kerberos.actors.grabber import Grabber
 from kerberos.actors.locators import FisheyeLocator, StereoLocator
 from kerberos.actors.planner import PlannerActor
@@ -48,21 +51,28 @@ REGISTRY: tuple[ActorSpec, ...] = (
     ActorSpec("pan", PanController, "devices"),
     ActorSpec("kicker", KickerController, "devices"),
     ActorSpec("drive", DriveController, "drive"),
+    ActorSpec("game", GameActor, "bus"),
+    ActorSpec("coach_link", CoachLink, "bus"),
 )
 ACTOR_NAMES: tuple[str, ...] = tuple(s.name for s in REGISTRY)
-_BY_NAME = {s.name: s for s in REGISTRY}
+
+# the coach beside the field (5.1.2): a remote actor on the same runtime
+COACH_REGISTRY: tuple[ActorSpec, ...] = (
+    ActorSpec("coordinator", CoordinatorActor, "coach"),
+)
+REGISTRIES = {"robot": REGISTRY, "coach": COACH_REGISTRY}
 
 
-def spec(name: str) -> ActorSpec:
-    try:
-        return _BY_NAME[name]
-    except KeyError:
-        raise ConfigError(f"launch.actors: unknown actor {name!r}; known: {', '.join(ACTOR_NAMES)}") from None
+def spec(name: str, reg: tuple[ActorSpec, ...] = REGISTRY) -> ActorSpec:
+    for s in reg:
+        if s.name == name:
+            return s
+    raise ConfigError(f"launch.actors: unknown actor {name!r}; known: {', '.join(s.name for s in reg)}")
 
 
-def resolve(names: tuple[str, ...] | list[str]) -> list[ActorSpec]:
+def resolve(names: tuple[str, ...] | list[str], reg: tuple[ActorSpec, ...] = REGISTRY) -> list[ActorSpec]:
     """The specs of ``names`` (empty: the whole stack), in registry order."""
-    chosen = [spec(n) for n in names] if names else list(REGISTRY)
+    chosen = [spec(n, reg) for n in names] if names else list(reg)
     if len({s.name for s in chosen}) != len(chosen):
         raise ConfigError("launch.actors names an actor twice")
     return chosen
@@ -72,15 +82,20 @@ class GraphError(UserError):
     """The actor graph cannot work: a consumed topic nobody produces, a port that cannot open."""
 
 
-def check_graph(specs: list[ActorSpec], cfg) -> list[Actor]:
-    """Build each actor once and check the graph; returns the actors built (for reuse)."""
+def check_graph(specs: list[ActorSpec], cfg, side: str = "robot") -> list[Actor]:
+    """Build each actor once and check the graph; returns the actors built (for reuse).
+
+    ``side``: whose stack this is ("robot" or "coach"); a topic the other side produces
+    (the coach's commands for a robot, the robots' views for a coach) comes over the link.
+    """
     actors = [s.make(cfg) for s in specs]
     produced = {t for a in actors for t in a.produces}
     for a in actors:
         for topic, _ in a.consumes:
-            if keys.TOPICS[topic].kind not in ("sensor", "command"):
+            t = keys.TOPICS[topic]
+            if t.kind not in ("sensor", "command"):
                 raise GraphError(f"actor {a.name} consumes device topic {topic!r}: declare a port instead")
-            if topic not in produced:
+            if topic not in produced and t.producer == side:  # "runner" topics: every runner publishes them
                 raise GraphError(f"actor {a.name} consumes {topic!r} but no launched actor produces it")
         for port in a.ports.values():
             if isinstance(port, CameraPort):

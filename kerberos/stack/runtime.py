@@ -30,6 +30,7 @@ from collections import deque
 from dataclasses import dataclass, field
 
 from kerberos.actors.base import Actor, ActorStats, Out, Refused
+from kerberos.errors import UserError
 from kerberos.io.bus import Bus, Inbox
 from kerberos.io.clock import Clock
 from kerberos.io.devices import DeviceLost, DeviceMissing
@@ -66,6 +67,15 @@ class ActorContext:
         return self.ports[name]
 
 
+def raise_plain(eg: BaseExceptionGroup) -> None:
+    """Raise what a failed group of tasks means: the first RestartLimitExceeded or UserError."""
+    for kind in (RestartLimitExceeded, UserError):
+        sub = eg.subgroup(kind)
+        if sub is not None:
+            raise _leaves(sub)[0] from None
+    raise eg
+
+
 def _leaves(exc: BaseException) -> list[BaseException]:
     if isinstance(exc, BaseExceptionGroup):
         return [leaf for e in exc.exceptions for leaf in _leaves(e)]
@@ -83,14 +93,15 @@ class Supervisor:
         self.state, self.device, self.last_error = "starting", "", ""
         self.restarts = self.device_losses = 0
         self.up = asyncio.Event()  # set once the actor runs or waits for a device
+        self.actor: Actor | None = None  # the one running now
         self._crashes: deque[float] = deque()
         self._started = False
 
     # --- the actor's life --------------------------------------------------------------
 
     async def run(self) -> None:
-        """Until cancelled; raises RestartLimitExceeded."""
-        actor = self._make()
+        """Until cancelled; raises RestartLimitExceeded (or a UserError: a port that can never open)."""
+        actor = self.actor = self._make()
         subs = [self.bus.subscribe(topic, self.inbox, **parts) for topic, parts in actor.consumes]
         token = self.bus.declare_alive(self.name)
         try:
@@ -98,10 +109,7 @@ class Supervisor:
                 tg.create_task(self._health_loop(), name=f"{self.name}-health")
                 tg.create_task(self._lifecycle(actor), name=f"{self.name}-life")
         except BaseExceptionGroup as eg:
-            limit = eg.subgroup(RestartLimitExceeded)
-            if limit is not None:
-                raise _leaves(limit)[0] from None
-            raise
+            raise_plain(eg)
         finally:
             for sub in subs:
                 self.bus.unsubscribe(sub)
@@ -129,7 +137,7 @@ class Supervisor:
                 await asyncio.sleep(backoff)
                 backoff = min(backoff * 2.0, RESTART_BACKOFF_MAX_S)
                 actor.close()
-                actor = self._make()
+                actor = self.actor = self._make()
         finally:
             actor.close()
 
@@ -255,7 +263,8 @@ class Supervisor:
         s, c = self.stats, self.inbox.counters
         lat = s.latency_ms
         return ActorHealth(
-            t_ns=max(0, self.clock.now_ns()), actor=self.name, state=self.state, device=self.device,
+            t_ns=max(0, self.clock.now_ns()), robot=self.bus.robot, actor=self.name, state=self.state,
+            device=self.device,
             handled=s.handled, dropped_bad=c.dropped_bad, dropped_overflow=c.dropped_overflow,
             refused=s.refused, frames_torn=s.frames_torn, errors=s.errors, device_losses=self.device_losses,
             restarts=self.restarts, last_error=self.last_error, latency_n=lat.n,

@@ -17,6 +17,9 @@ from kerberos.io.bus import Bus, Inbox
 
 async def watch(cfg, topics: list[str], count: int = 0) -> int:
     """Print each decoded message of ``topics``; stop after ``count`` (0: never) or with the robot."""
+    from kerberos.stack.coach import coach_bus
+
+    cfg = dataclasses.replace(cfg, bus=coach_bus(cfg, cfg.bus.robot))
     inbox = Inbox()
     alive: set[str] = set()
     gone = asyncio.Event()

@@ -93,6 +93,9 @@ class BaseLineDrive:
                      mode: str, max_speed_mps: float, now_ns: int) -> tuple[float, float]:
         """(left, right) wheel speeds in m/s for this control step, at most ``max_speed_mps``."""
         dt = self._dt(now_ns)
+        if mode == "halt":  # the coach's stop: no ramp, the board brakes the motors
+            self._v_cmd = 0.0
+            return 0.0, 0.0
         if mode == "stop":
             self._v_cmd = _approach(self._v_cmd, 0.0, self.cfg.brake_mps2 * dt)
             return self._v_cmd, self._v_cmd

@@ -55,6 +55,7 @@ def SEQ():  # noqa: N802
 
 
 CAMERAS = ("left", "right", "fisheye")
+DRIVE_MODES = ("position", "fast", "stop", "halt")
 
 
 def CAUSE_CAMERA(default=MISSING):  # noqa: N802
@@ -168,7 +169,7 @@ class WorldState:
     obs_source: str = choice("stereo", "fisheye", "none")
     obs_frame_seq: int = SEQ()
     ball_valid: bool = flag()
-    ball_source: str = choice("stereo", "fisheye", "prediction", "none")
+    ball_source: str = choice("stereo", "fisheye", "network", "prediction", "none")
     ball_x_m: float = POS()
     ball_y_m: float = POS()
     ball_z_m: float = POS()
@@ -203,7 +204,7 @@ class Decision:
     intercept_t_s: float = rng(-1.0, 1000.0)
     kick: str = choice("none", "left", "right", "both")
     pan_target_rad: float = ANGLE()
-    drive_mode: str = choice("position", "fast", "stop")
+    drive_mode: str = choice(*DRIVE_MODES)
     cause_camera: str = CAUSE_CAMERA()
     cause_seq: int = SEQ()
     cause_t_ns: int = TIME()
@@ -217,7 +218,7 @@ class DriveCommand:
     target_x_m: float = POS()
     target_y_m: float = POS()
     target_theta_rad: float = ANGLE()
-    mode: str = choice("position", "fast", "stop")
+    mode: str = choice(*DRIVE_MODES)  # "halt": wheels to zero at once (the coach's stop)
     max_speed_mps: float = rng(0.0, 10.0)
     cause_camera: str = CAUSE_CAMERA()  # the newest frame that caused this command (latency)
     cause_seq: int = SEQ()
@@ -266,6 +267,7 @@ class ActorHealth:
     """
 
     t_ns: int = TIME()
+    robot: str = text()
     actor: str = text()
     state: str = choice(*ACTOR_STATES)
     device: str = text(128)  # the device waited for, or "" when none is missing
@@ -283,5 +285,111 @@ class ActorHealth:
     latency_p99_ms: float = rng(0.0, 1e6)
 
 
+# --- the coach (seed 5.1.2: the coordinator beside the field) ----------------------------
+
+GAME_PHASES = ("playing", "stopped", "kickoff")
+COACH_COMMANDS = ("start", "stop", "kickoff", "score")
+ID = 2**62  # session ids, boot ids, sequence numbers: random or counted, below this
+
+
+@dataclass(frozen=True, slots=True)
+class CoachCommand:
+    """A command of the coach to one robot (5.1.2: start, stop, game state).
+
+    It is applied once, in the order of ``seq``, per coach ``session`` (a random id of the
+    coach process), and only by the robot process whose ``boot`` id it names (from the
+    robot's view), so a command replayed later, or into another life of the robot, does
+    nothing. The coach sends it again until the robot's view acknowledges it.
+    """
+
+    t_ns: int = TIME()  # the coach's clock when it was first sent (for its own latency figures)
+    session: int = rng(1, ID)
+    seq: int = rng(1, ID)
+    boot: int = rng(1, ID)
+    command: str = choice(*COACH_COMMANDS)
+    our_score: int = rng(0, 1000)  # the score the coordinator keeps (5.1.2), with "score"
+    their_score: int = rng(0, 1000)
+
+
+@dataclass(frozen=True, slots=True)
+class GameState:
+    """The game as this robot plays it: the phase the planner obeys and what it acknowledged.
+
+    Without a coach a robot plays (``playing``); ``stopped`` holds the wheels at zero and
+    fires no kicker until ``start``; ``kickoff`` drives to the base position.
+    """
+
+    t_ns: int = TIME()
+    boot: int = rng(1, ID)  # this robot process's random id
+    phase: str = choice(*GAME_PHASES)
+    our_score: int = rng(0, 1000)
+    their_score: int = rng(0, 1000)
+    coach_session: int = rng(0, ID)  # the coach session last heard (0: none)
+    acked_seq: int = rng(0, ID)  # every command of that session up to this one is applied
+    applied: int = rng(0, ID)  # commands applied since the robot started, every session
+    refused: int = rng(0, ID)  # commands refused: a replay, another boot, a gap too far ahead
+
+
+@dataclass(frozen=True, slots=True)
+class RobotView:
+    """What a robot tells the coach, many times a second, fire and forget (5.1.2).
+
+    ``t_ns`` is when the robot published it (its monotonic clock) and ``seq`` counts its
+    views, so the coach can tell their age and how many the link lost.
+    """
+
+    t_ns: int = TIME()
+    seq: int = SEQ()
+    robot: str = text()
+    boot: int = rng(1, ID)
+    self_x_m: float = POS()
+    self_y_m: float = POS()
+    self_theta_rad: float = ANGLE()
+    ball_valid: bool = flag()
+    ball_source: str = choice("stereo", "fisheye", "network", "prediction", "none")
+    ball_x_m: float = POS()
+    ball_y_m: float = POS()
+    ball_z_m: float = POS()
+    ball_vx_mps: float = VEL()
+    ball_vy_mps: float = VEL()
+    ball_age_s: float = rng(0.0, 1e6)
+    situation: str = choice("unknown", "far", "close", "behind", "idle")
+    target_x_m: float = POS()  # where the planner sends the keeper: the predicted track's crossing
+    target_y_m: float = POS()
+    intercept_t_s: float = rng(-1.0, 1000.0)
+    left_mps: float = VEL()  # the wheels as the drive board measured them
+    right_mps: float = VEL()
+    kicks_fired: int = rng(0, 1_000_000)
+    phase: str = choice(*GAME_PHASES)
+    our_score: int = rng(0, 1000)
+    their_score: int = rng(0, 1000)
+    coach_session: int = rng(0, ID)
+    acked_seq: int = rng(0, ID)
+    applied: int = rng(0, ID)
+    actors_running: int = rng(0, 64)
+    actors_total: int = rng(0, 64)
+
+
+@dataclass(frozen=True, slots=True)
+class TeamBall:
+    """A ball another robot sees, forwarded by the coach (5.1.7: network information)."""
+
+    t_ns: int = TIME()  # the coach's clock when it sent it
+    from_robot: str = text()
+    x_m: float = POS()
+    y_m: float = POS()
+    age_s: float = rng(0.0, 1e6)  # how old the sighting was when the coach sent it
+
+
+@dataclass(frozen=True, slots=True)
+class Thumbnail:
+    """A small JPEG of a camera, about twice a second, only while a coach looks."""
+
+    t_ns: int = TIME()
+    camera: str = choice(*CAMERAS)
+    jpeg: bytes = field(metadata={"max_len": 48_000})
+
+
 ALL_MESSAGES = (SimClock, Exposure, FrameRef, BallObservation, Odometry, PanState, KickerState,
-                WorldState, Decision, DriveCommand, PanCommand, KickCommand, ActorHealth)
+                WorldState, Decision, DriveCommand, PanCommand, KickCommand, ActorHealth,
+                CoachCommand, GameState, RobotView, TeamBall, Thumbnail)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 from kerberos.world.field import FieldConfig
 from kerberos.world.geometry import wrap_angle
-from kerberos.world.messages import BallObservation, Odometry, PanState, WorldState
+from kerberos.world.messages import BallObservation, Odometry, PanState, TeamBall, WorldState
 from kerberos.world.robot import RobotConfig
 from kerberos.world.ball_track import BallTrack, TrackConfig
 
@@ -30,6 +30,7 @@ class RPSConfig:
     """TimeToLives, merge rule and odometry history of the keeper's RPS."""
 
     ball_ttl_s: float = 0.5  # an observation is valid this long after its capture
+    team_ball_ttl_s: float = 1.0  # a team ball (another robot's, via the coach) this long
     stereo_hold_s: float = 0.08  # a fisheye ball does not override a stereo one this young
     merge: str = "priority"  # "priority" (seed 5.1.7) or "weighted" (fuse fisheye into stereo)
     stereo_rel_sigma: float = 0.10  # stereo error ~10% of the distance (seed 4.3.6)
@@ -148,6 +149,15 @@ class RPS:
         self.me = RPSSelf(tuple(start_pose), cfg)
         self.pan_rad = robot.pan_home_rad
         self.counts = {"used": 0, "unseen": 0, "overridden": 0, "untrusted": 0, "stale": 0}
+        self.team_ball: tuple[int, float, float] | None = None  # (seen at t_ns, x_m, y_m), field
+
+    def on_team_ball(self, msg: TeamBall, now_ns: int) -> None:
+        """A ball another robot sees, forwarded by the coach, with its age (5.1.7).
+
+        It ranks below our own cameras: it is the ball only while they have none (a
+        prediction included), and it is never put into the track.
+        """
+        self.team_ball = (now_ns - int(msg.age_s * _NS), msg.x_m, msg.y_m)
 
     def on_odometry(self, msg: Odometry) -> None:
         self.me.update(msg)
@@ -221,9 +231,28 @@ class RPS:
         self.counts["used"] += 1
         return True
 
+    def _team_ball_fresh(self, now_ns: int) -> bool:
+        return self.team_ball is not None and (now_ns - self.team_ball[0]) / _NS < self.cfg.team_ball_ttl_s
+
+    def _publish_team_ball(self, t_ns: int, now_ns: int, obs_source: str, obs_seq: int,
+                           cause: tuple[str, int, int]) -> WorldState:
+        seen_ns, bx, by = self.team_ball
+        x, y, th = self.me.pose_at(t_ns)
+        age = max(0.0, (now_ns - seen_ns) / _NS)
+        return WorldState(
+            t_ns=t_ns, obs_source=obs_source, obs_frame_seq=obs_seq, ball_valid=True, ball_source="network",
+            ball_x_m=_clamp(bx, _POS_LIMIT), ball_y_m=_clamp(by, _POS_LIMIT), ball_z_m=self.field.ball_radius_m,
+            ball_vx_mps=0.0, ball_vy_mps=0.0, ball_vz_mps=0.0, ball_moving=False,
+            ball_ttl_s=_clamp(self.cfg.team_ball_ttl_s - age, 100.0), ball_age_s=min(age, 1e6),
+            self_x_m=_clamp(x, _POS_LIMIT), self_y_m=_clamp(y, _POS_LIMIT), self_theta_rad=th,
+            self_v_mps=_clamp(self.me.v_mps, _VEL_LIMIT), pan_rad=float(self.pan_rad),
+            cause_camera=cause[0], cause_seq=cause[1], cause_t_ns=cause[2])
+
     def _publish(self, t_ns: int, now_ns: int, obs_source: str, obs_seq: int,
                  observed: bool, cause: tuple[str, int, int]) -> WorldState:
         ball, valid = self.ball, self.ball.valid(now_ns)
+        if not valid and self._team_ball_fresh(now_ns):
+            return self._publish_team_ball(t_ns, now_ns, obs_source, obs_seq, cause)
         if valid and observed:
             source, xyz = ball.source, ball.xyz_m
         elif valid:

@@ -22,6 +22,8 @@ def sample(cls):
         elif t is str:
             choices = f.metadata.get("choices")
             values[f.name] = sorted(choices)[0] if choices else "grabber_left"
+        elif t is bytes:
+            values[f.name] = b"\xff\xd8 a small jpeg \x00\x01"
         else:
             lo, hi = f.metadata["range"]
             v = lo + (min(hi, lo + 10) - lo) * 0.5
@@ -81,3 +83,12 @@ def test_choice_fields_are_checked():
     raw = msgpack.packb({"t_ns": 1, "kicker": "middle", "duration_ms": 50})
     with pytest.raises(codec.DecodeError, match="kicker"):
         codec.decode(m.KickCommand, raw)
+
+
+def test_bytes_fields_are_checked_both_ways():
+    ok = m.Thumbnail(t_ns=1, camera="left", jpeg=b"\x00" * 100)
+    assert codec.decode(m.Thumbnail, codec.encode(ok)) == ok
+    with pytest.raises(codec.EncodeError, match="jpeg"):
+        codec.encode(m.Thumbnail(t_ns=1, camera="left", jpeg=b"\x00" * 50_000))
+    with pytest.raises(codec.DecodeError, match="jpeg: expected bytes"):
+        codec.decode(m.Thumbnail, msgpack.packb({"t_ns": 1, "camera": "left", "jpeg": "text"}))
