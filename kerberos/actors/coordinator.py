@@ -58,6 +58,8 @@ class CoordinatorActor(Actor):
                 self.core.command(event["command"], now, event["robot"])
 
     async def on_tick(self, now_ns):
+        if self.core.started_ns is None:
+            self.core.started_ns = now_ns
         self._periodic_command(now_ns)
         out = [Out("coach_cmd", cmd, {"robot": robot}) for robot, cmd in self.core.due(now_ns)]
         out += [Out("team_ball", ball, {"robot": robot}) for robot, ball in self.core.team_balls(now_ns)]

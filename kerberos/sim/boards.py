@@ -232,6 +232,7 @@ class WheelBoard(SimBoard):
                  latency_ns: int = 0, watchdog_ns: int = WHEEL_WATCHDOG_NS, lock: ContextManager | None = None) -> None:
         super().__init__(master_fd, device, now_ns, latency_ns, lock)
         self._handlers[MsgType.SET_WHEEL_SPEEDS] = self._on_set
+        self.set_wall_ns: list[int] = []  # when each wheel command arrived (the control loop's output)
         self.watchdog_ns = watchdog_ns
         self.watchdog_tripped = False
         self.watchdog_trips = 0
@@ -247,6 +248,7 @@ class WheelBoard(SimBoard):
 
     def _on_set(self, payload: bytes) -> WheelStatus:
         cmd = SetWheelSpeeds.decode(payload)
+        self.set_wall_ns.append(time.monotonic_ns())
         now = self.now_ns()
         self._last_set_ns = now
         self.watchdog_tripped = False

@@ -221,6 +221,7 @@ def _collect(result: MatchResult, hall: Hall, traffic: Traffic) -> None:
                                   "n": v.latency_n}
                               for k, v in traffic.health.items() if v.latency_n}
     result.kicks_fired = hall.keeper.kicks_fired()
+    result.wheel_writes_s = [t / 1e9 for t in hall.boards["wheel"].set_wall_ns]
 
 
 async def _settle_health(traffic: Traffic, cfg) -> None:

@@ -41,6 +41,7 @@ class MatchResult:
     latencies_ms: list = field(default_factory=list)  # lockstep: exposure to wheel command, wall time
     command_latency: dict = field(default_factory=dict)  # realtime: per controller, capture to serial write
     kicks_fired: int = 0
+    wheel_writes_s: list = field(default_factory=list)  # host monotonic time of every wheel command
     lockstep_timeouts: int = 0
     situations: dict = field(default_factory=dict)
     health: dict = field(default_factory=dict)
@@ -60,6 +61,7 @@ class MatchResult:
                        for cam in ("left", "right", "fisheye")},
             "latency_ms": self._latency(),
             "command_latency_ms": self.command_latency, "kicks_fired": self.kicks_fired,
+            "control_loop": self._control_loop(),
             "commands_refused": sum(h.get("refused", 0) for h in self.health.values()),
             "clock": self.clock, "processes": self.processes, "seed": self.seed,
             "lockstep_timeouts": self.lockstep_timeouts, "situations": self.situations,
@@ -69,6 +71,15 @@ class MatchResult:
                           "on_target": s.on_target, "duration_s": round(s.duration_s, 3)} for s in self.shots],
             "health": self.health, "board_crc_errors": self.board_errors,
         }
+
+    def _control_loop(self) -> dict:
+        """The period of the stack's output, the wheel commands as the board received them
+        (realtime: the 50 Hz drive loop and the commands between); ``writes_s`` lets a test cut
+        it into phases (host monotonic seconds)."""
+        t = np.asarray(self.wheel_writes_s)
+        gaps = np.diff(t) * 1e3 if t.size > 1 else np.asarray([])
+        return {"period_ms": _percentiles(gaps, (50, 99)), "max_period_ms": round(float(gaps.max()), 3) if gaps.size else None,
+                "writes": int(t.size), "writes_s": [round(x, 4) for x in t.tolist()]}
 
     def _latency(self) -> dict:
         """Frame to command: the drive's capture-to-serial-write in realtime (measured by the

@@ -129,12 +129,13 @@ class LinkStats:
 class RobotEntry:
     name: str
     view: RobotView
-    heard_ns: int
+    heard_ns: int  # the last view; the first one is the join
     link: LinkStats
     outbox: Outbox
     path: deque = field(default_factory=deque)
     health: dict[str, tuple[ActorHealth, int]] = field(default_factory=dict)  # actor -> (health, heard)
     ball_heard_ns: int = 0
+    joined_ns: int = 0
 
 
 class Coordinator:
@@ -143,7 +144,8 @@ class Coordinator:
         self.robots: dict[str, RobotEntry] = {}
         self.game = Game()
         self.ignored_views = 0
-        self._team_ball_ns = 0
+        self.started_ns: int | None = None  # the coach's first tick: how long robots took to join
+        self._team_ball_ns: int | None = None
 
     # --- what the robots send -------------------------------------------------------------
 
@@ -152,7 +154,8 @@ class Coordinator:
         r = self.robots.get(view.robot)
         if r is None:
             r = self.robots[view.robot] = RobotEntry(view.robot, view, now_ns, LinkStats(int(self.cfg.stats_window_s * _NS)),
-                                                     Outbox(self.session, view.boot), deque(maxlen=self.cfg.path_points))
+                                                     Outbox(self.session, view.boot), deque(maxlen=self.cfg.path_points),
+                                                     joined_ns=now_ns)
             self._sync(r, now_ns)
         elif view.boot != r.view.boot:  # the robot restarted: its ledger is new, its game too
             r.outbox = Outbox(self.session, view.boot)
@@ -194,7 +197,7 @@ class Coordinator:
 
     def team_balls(self, now_ns: int) -> list[tuple[str, TeamBall]]:
         """At ``team_ball_hz``: to every robot, the freshest ball another robot sees."""
-        if now_ns - self._team_ball_ns < _NS / self.cfg.team_ball_hz:
+        if self._team_ball_ns is not None and now_ns - self._team_ball_ns < _NS / self.cfg.team_ball_hz:
             return []
         self._team_ball_ns = now_ns
         sightings = []
@@ -260,6 +263,7 @@ class Coordinator:
             # every whole second from the first view to the last, those without one included
             per_s = [r.link.per_second.get(s, 0) for s in range(secs[0] + 1, secs[-1])] if len(secs) > 2 else []
             out[r.name] = {
+                "joined_s": None if self.started_ns is None else round((r.joined_ns - self.started_ns) / _NS, 3),
                 "views": len(r.link.ages_s),
                 "view_rate_hz": float(np.median(per_s)) if per_s else 0.0,
                 "view_age_p50_s": round(float(np.nanpercentile(ages, 50)), 4),

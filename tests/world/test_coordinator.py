@@ -1,0 +1,67 @@
+"""The coordinator level of the RPS: views, acknowledgements and retries, link figures, team ball."""
+
+import dataclasses
+
+from kerberos.world.coordinator import Coordinator, CoordinatorConfig
+from kerberos.world.messages import RobotView
+
+MS = 1_000_000
+SESSION = 9
+
+
+def view(robot="k1", seq=1, t_ns=0, boot=3, acked=0, ball=None, source="stereo", age=0.05):
+    bx, by = ball or (0.0, 0.0)
+    return RobotView(t_ns=t_ns, seq=seq, robot=robot, boot=boot, self_x_m=-4.15, self_y_m=0.0, self_theta_rad=1.57,
+                     ball_valid=ball is not None, ball_source=source if ball else "none", ball_x_m=bx, ball_y_m=by,
+                     ball_z_m=0.11, ball_vx_mps=0.0, ball_vy_mps=0.0, ball_age_s=age, situation="far",
+                     target_x_m=-4.15, target_y_m=0.2, intercept_t_s=-1.0, left_mps=0.0, right_mps=0.0, kicks_fired=0,
+                     phase="playing", our_score=0, their_score=0, coach_session=SESSION, acked_seq=acked, applied=acked,
+                     actors_running=12, actors_total=12)
+
+
+def test_commands_are_sent_again_until_acknowledged():
+    c = Coordinator(CoordinatorConfig(retry_s=0.2), SESSION)
+    c.on_view(view(seq=1), 0)
+    c.command("stop", 1 * MS)
+    first = c.due(1 * MS)
+    assert [(r, x.command, x.seq, x.boot) for r, x in first] == [("k1", "stop", 1, 3)]
+    assert c.due(100 * MS) == []  # not yet
+    assert [x.seq for _, x in c.due(250 * MS)] == [1]  # again
+    c.on_view(view(seq=2, acked=1), 300 * MS)
+    assert c.due(600 * MS) == [] and c.robots["k1"].outbox.acked == 1
+    assert c.snapshot(600 * MS)["game"]["phase"] == "stopped"
+
+
+def test_a_restarted_robot_gets_the_game_anew_with_its_new_boot():
+    c = Coordinator(CoordinatorConfig(), SESSION)
+    c.on_view(view(seq=1, boot=3), 0)
+    c.command("stop", 0)
+    c.on_view(view(seq=2, boot=3, acked=1), 10 * MS)
+    c.on_view(view(seq=1, boot=4), 20 * MS)  # a new life: seq counts from 1 again
+    again = c.due(30 * MS)
+    assert [(x.command, x.seq, x.boot) for _, x in again] == [("stop", 1, 4), ("score", 2, 4)]
+
+
+def test_late_views_are_not_shown_and_the_link_figures_count_what_is_missing():
+    c = Coordinator(CoordinatorConfig(), SESSION)
+    for seq in (1, 2, 3, 5, 6, 9, 10):  # 4, 7, 8 lost
+        c.on_view(view(seq=seq, t_ns=seq * 40 * MS), seq * 40 * MS + 2 * MS)
+    assert not c.on_view(view(seq=2, t_ns=80 * MS), 500 * MS)  # reordered: older than what is shown
+    link = c.robots["k1"].link
+    assert abs(link.loss() - 0.3) < 1e-9
+    r = c.report()["k1"]
+    assert r["views"] == 7 and abs(r["view_age_p50_s"] - 0.002) < 1e-6
+
+
+def test_each_robot_gets_the_freshest_ball_another_robot_sees():
+    c = Coordinator(CoordinatorConfig(team_ball_hz=10.0, team_ball_max_age_s=1.0), SESSION)
+    c.on_view(view("k1", ball=(1.0, 2.0), age=0.1), 0)
+    c.on_view(view("k2", ball=None), 0)
+    c.on_view(view("k3", ball=(3.0, -1.0), age=0.5, source="fisheye"), 0)
+    balls = dict(c.team_balls(50 * MS))
+    assert (balls["k2"].from_robot, balls["k2"].x_m) == ("k1", 1.0)  # k1's is fresher than k3's
+    assert balls["k1"].from_robot == "k3" and abs(balls["k1"].age_s - 0.55) < 1e-9
+    assert c.team_balls(80 * MS) == []  # 10 Hz
+    # a ball k1 only has from the network is not sent on as k1's sighting
+    c.on_view(dataclasses.replace(view("k1", seq=2, ball=(1.0, 2.0)), ball_source="network"), 200 * MS)
+    assert dict(c.team_balls(200 * MS))["k2"].from_robot == "k3"
