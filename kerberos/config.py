@@ -94,6 +94,9 @@ class SimConfig:
     pan_miscount_rate: float = 0.0  # chance per pan command that the stepper board loses count (7.1)
     stack_wait_s: float = 60.0  # the stack's actors must all report within this
     scenario: str = ""  # path of a JSON scenario; empty: the seeded shot mix
+    tolerances: bool = True  # the hall's robot differs from the drawing by a real build's errors (sim.tolerances)
+    robot_seed: int = 2001  # which build: the same robot whatever the match's seed
+    light: bool = True  # the hall's light varies (brightness, colour temperature, unevenness), seeded per match
 
     def __post_init__(self) -> None:
         if self.shots < 1:

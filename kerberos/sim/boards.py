@@ -64,6 +64,7 @@ class WheelDevice(Protocol):
 
 class PanDevice(Protocol):
     def set_target_steps(self, steps: int, max_speed_sps: int, apply_at_ns: int) -> None: ...
+    def home_pan(self, max_speed_sps: int, apply_at_ns: int) -> None: ...  # to the switch, count from 0
     def position_steps(self) -> int: ...
     def target_steps(self) -> int: ...
     def speed_sps(self) -> float: ...
@@ -305,7 +306,7 @@ class PanBoard(SimBoard):
         HomePan.decode(payload)
         now = self.now_ns()
         self.homing = True
-        self.device.set_target_steps(0, self._top_sps or 0x7FFF, now + self.latency_ns)
+        self.device.home_pan(self._top_sps or 0x7FFF, now + self.latency_ns)
         return self._status(now)
 
     def _status(self, now_ns: int) -> PanStatus:

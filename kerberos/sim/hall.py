@@ -29,6 +29,7 @@ from kerberos.sim.boards import BoardThread, KickerBoard, PanBoard, WheelBoard, 
 from kerberos.sim.keeper import SimKeeper
 from kerberos.sim.render import Renderer
 from kerberos.sim.scene import RobotBox
+from kerberos.sim.tolerances import TrueRobot
 from kerberos.sim.world import SimWorld
 from kerberos.world.field import Color
 from kerberos.world.messages import Exposure, SimClock
@@ -50,15 +51,18 @@ class Hall:
         self.rng = np.random.default_rng(cfg.sim.seed)
         self.t0_ns = T0_NS if lockstep else time.monotonic_ns()
         c = cfg
+        # the robot as built: the hall renders, drives and pans with it; the stack has only the drawing
+        self.body = TrueRobot.draw(c.robot, c.sim.robot_seed) if c.sim.tolerances else TrueRobot.exact(c.robot)
+        self.stamp = self.body.clocks.make_stamper()  # each camera's own clock
         start = base_pose(c.field, c.planner)  # the referee puts the keeper on its base position
-        self.keeper = SimKeeper(c.robot, c.field, (start.x_m, start.y_m, start.theta_rad), self.t0_ns)
+        self.keeper = SimKeeper(c.robot, c.field, (start.x_m, start.y_m, start.theta_rad), self.t0_ns, body=self.body)
         # opponents stand on the flanks of our half: in the cameras' view, out of most shooting lanes
         opp = tuple(RobotBox(float(self.rng.uniform(-1.0, 2.0)),
                              float(self.rng.choice((-1.0, 1.0)) * self.rng.uniform(1.0, 2.1)),
                              float(self.rng.uniform(-np.pi, np.pi)), marker=Color.MAGENTA)
                     for _ in range(c.sim.opponents))
-        self.world = SimWorld(c.field, c.robot, self.keeper, self.t0_ns, int(c.sim.physics_dt_ms * 1e6), opp)
-        self.renderer = Renderer(c.field, c.robot, seed=c.sim.seed, noise_sigma=c.sim.noise_sigma)
+        self.world = SimWorld(c.field, self.body.robot, self.keeper, self.t0_ns, int(c.sim.physics_dt_ms * 1e6), opp)
+        self.renderer = Renderer(c.field, c.robot, seed=c.sim.seed, noise_sigma=c.sim.noise_sigma, body=self.body)
         self.endpoint = c.bus.listen[0] if c.bus.listen else free_tcp_endpoint()
         self.bus = Bus(dataclasses.replace(c.bus, listen=(self.endpoint, *c.bus.listen[1:]), mode="router"))
         self.sensors: dict[str, FrameRing] = {}
@@ -108,7 +112,11 @@ class Hall:
         self.bus.close()
 
     def stack_config(self):
-        """The deploy config for the stack on this hall's devices (a realtime or lockstep match)."""
+        """The deploy config for the stack on this hall's devices (a realtime or lockstep match).
+
+        The robot is the drawing and the calibration files are the user's (``vision.*``):
+        nothing of the true robot (``self.body``) goes in.
+        """
         c = self.cfg
         return dataclasses.replace(
             c, devices=dataclasses.replace(c.devices, camera_left="sim", camera_right="sim", camera_fisheye="sim",
@@ -133,11 +141,14 @@ class Hall:
     def publish_clock(self, t_ns: int) -> None:
         self.bus.publish("sim_clock", SimClock(t_ns=t_ns))
 
-    def expose(self, cam: str, t_ns: int) -> int:
+    def expose(self, cam: str, t_ns: int, stamp_ns: int | None = None) -> int:
         """Render camera ``cam`` at the world's present moment into its sensor ring, announce it.
 
+        ``stamp_ns`` is the capture time the camera's own clock puts on the frame
+        (``self.stamp(cam, t_ns)``); by default the true time ``t_ns``.
         Returns the wall time (monotonic ns) of the announcement: when the frame was there.
         """
+        stamp_ns = t_ns if stamp_ns is None else stamp_ns
         ring = self.sensors[cam]
         seq, _, view = ring.begin_write()
         with self.world_lock:  # a snapshot of the moment; rendering it needs no lock
@@ -146,8 +157,8 @@ class Hall:
             self.renderer.render_fisheye(scene, view)
         else:
             self.renderer.render_stereo(cam, scene, pan, rate, view)
-        ring.commit(seq, t_ns)
+        ring.commit(seq, stamp_ns)
         self.exposed[cam] += 1
         wall_ns = time.monotonic_ns()
-        self.bus.publish("exposure", Exposure(camera=cam, seq=seq, t_ns=t_ns), camera=cam)
+        self.bus.publish("exposure", Exposure(camera=cam, seq=seq, t_ns=stamp_ns), camera=cam)
         return wall_ns

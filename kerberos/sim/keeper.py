@@ -9,8 +9,12 @@ Drive: each motor follows its commanded wheel surface speed with at most
 ``TRACTION_ACCEL_MPS2`` (seed 7.1: "the wheels didn't have enough grip on the ground to do
 a fast acceleration"). Faster wheel changes slip: the encoders count the wheel, not the
 body, so odometry drifts as the seed complains. A wall stops the body (the wheels may spin
-on). Pan: a stepper with a trapezoidal speed ramp. Kickers: two valves on one tank filled
-before the match (seed 2.3.5); every plate fired costs ``KICK_DROP_BAR``.
+on). The board drives each wheel by its encoder at the drawing's radius; a wheel of
+another true radius (``kerberos.sim.tolerances``) covers more or less ground than the
+encoders say. Pan: the stepper's own physics (``kerberos.sim.stepper``: firmware pulses, a
+rotor that can lose steps, gear backlash), its true zero off the drawing's home by
+``pan_zero_rad``. Kickers: two valves on one tank filled before the match (seed 2.3.5);
+every plate fired costs ``KICK_DROP_BAR``.
 """
 
 from __future__ import annotations
@@ -20,8 +24,9 @@ import math
 from typing import Callable
 
 from kerberos.sim.physics import BoxObstacle, kick_power_from_pressure
+from kerberos.sim.stepper import StepperHead
+from kerberos.sim.tolerances import TrueRobot
 from kerberos.world.field import FieldConfig
-from kerberos.world import stepper
 from kerberos.world.robot import RobotConfig
 
 MOTOR_ACCEL_MPS2 = 5.0
@@ -40,8 +45,12 @@ class SimKeeper:
 
     def __init__(self, robot: RobotConfig = RobotConfig(), field: FieldConfig = FieldConfig(),
                  pose: tuple[float, float, float] | None = None, t0_ns: int = 0,
-                 tank_bar: float = TANK_START_BAR) -> None:
-        self.robot, self.field = robot, field
+                 tank_bar: float = TANK_START_BAR, body: TrueRobot | None = None) -> None:
+        body = body if body is not None else TrueRobot.exact(robot)
+        self.robot, self.field, self.body = body.robot, field, body
+        robot = body.robot
+        # ground covered per metre the encoders count, per wheel
+        self._wheel_scale = tuple(r / robot.wheel_radius_m for r in body.wheel_radii_m)
         if pose is None:
             pose = (field.our_goal_line_x_m + START_OFFSET_M, 0.0, math.pi / 2)
         self._x, self._y, self._th = pose
@@ -58,8 +67,8 @@ class SimKeeper:
         self._pan_lo = math.ceil((robot.pan_min_rad - robot.pan_home_rad) / rps)
         self._pan_hi = math.floor((robot.pan_max_rad - robot.pan_home_rad) / rps)
         self._pan_top_sps = robot.pan_max_speed_radps / rps
-        self._pan_pos = self._pan_speed = 0.0
-        self._pan_target, self._pan_max_sps = 0, self._pan_top_sps
+        self.stepper = StepperHead(self._pan_top_sps, robot.pan_accel_radps2 / rps,
+                                   body.pan_accel_limit_radps2 / rps, body.pan_backlash_rad / rps)
         # kickers
         self._full_bar = tank_bar
         self._pressure = tank_bar
@@ -123,7 +132,7 @@ class SimKeeper:
             self._wheel_dist[i] += self._wheel[i] * dt
             # the floor pulls the contact point towards the wheel speed, up to the grip limit
             dg = TRACTION_ACCEL_MPS2 * dt
-            ground[i] += min(dg, max(-dg, self._wheel[i] - ground[i]))
+            ground[i] += min(dg, max(-dg, self._wheel[i] * self._wheel_scale[i] - ground[i]))
         self._v = (ground[0] + ground[1]) / 2
         self._omega = (ground[1] - ground[0]) / self.robot.wheel_base_m
         mid = self._th + 0.5 * self._omega * dt
@@ -156,30 +165,37 @@ class SimKeeper:
         target = min(self._pan_hi, max(self._pan_lo, int(steps)))  # mechanical stops
         top = min(self._pan_top_sps, max(1.0, float(max_speed_sps)))
 
-        def apply() -> None:
-            self._pan_target, self._pan_max_sps = target, top
-        self._schedule(apply_at_ns, apply)
+        self._schedule(apply_at_ns, lambda: self.stepper.set_target(target, top))
+
+    def home_pan(self, max_speed_sps: int, apply_at_ns: int) -> None:
+        """Run the head to its home switch and count from zero there (lost steps are gone)."""
+        top = min(self._pan_top_sps, max(1.0, float(max_speed_sps)))
+        self._schedule(apply_at_ns, lambda: self.stepper.home(top))
 
     def position_steps(self) -> int:
-        return int(round(self._pan_pos))
+        """The board's step count."""
+        return self.stepper.count
 
     def target_steps(self) -> int:
-        return self._pan_target
+        return self.stepper.target
 
     def pan_rad(self) -> float:
-        """Head pan angle (robot frame): home plus the reported steps."""
-        return self.robot.pan_angle(self.position_steps())
+        """Where the head truly points (robot frame): its true zero plus the head's steps."""
+        return self.robot.pan_home_rad + self.body.pan_zero_rad + self.stepper.head * self.robot.pan_rad_per_step()
 
     def pan_rate_radps(self) -> float:
-        return self._pan_speed * self.robot.pan_rad_per_step()
+        return self.stepper.rotor_speed * self.robot.pan_rad_per_step()
 
     def speed_sps(self) -> float:
-        return self._pan_speed
+        """The step rate the board's firmware is running."""
+        return self.stepper.rate_sps
+
+    def lost_steps(self) -> int:
+        """Steps the rotor slipped since the start (the board never knew)."""
+        return self.stepper.lost_total
 
     def _pan(self, dt: float) -> None:
-        accel = self.robot.pan_accel_radps2 / self.robot.pan_rad_per_step()
-        self._pan_pos, self._pan_speed = stepper.advance(self._pan_pos, self._pan_speed, float(self._pan_target),
-                                                         dt, self._pan_max_sps, accel)
+        self.stepper.advance(dt)
 
     # --- kicker board -------------------------------------------------------------------
 

@@ -166,11 +166,12 @@ class MatchPlay:
             return self.world.take_events()
 
     async def _capture(self, cam: str, t: int) -> None:
-        answer = {"right": ("stereo", self.last_left_ns), "fisheye": ("fisheye", t)}.get(cam)
+        stamp = self.hall.stamp(cam, t)  # the camera's clock, not the hall's
+        answer = {"right": ("stereo", self.last_left_ns), "fisheye": ("fisheye", stamp)}.get(cam)
         if cam == "left":
-            self.last_left_ns = t
+            self.last_left_ns = stamp
         with self.hall.world_lock:
-            self.scorer.remember(cam, t, self.world.truth())
+            self.scorer.remember(cam, stamp, self.world.truth())
         boards = self.hall.boards
         counts = {"wheel": boards["wheel"].rx_counts[MsgType.SET_WHEEL_SPEEDS],
                   "pan": boards["pan"].rx_counts[MsgType.SET_PAN_TARGET],
@@ -182,7 +183,7 @@ class MatchPlay:
                 # exposure, so that no actor can see a frame before its time
                 self.local_clock.advance(t)
             self.hall.publish_clock(t)
-        wall = self.hall.expose(cam, t)
+        wall = self.hall.expose(cam, t, stamp)
         if answer is not None and self.hall.lockstep:
             await self._barrier(answer, t, wall, counts, states_before)
 

@@ -21,6 +21,7 @@ import numpy as np
 from kerberos.sim import raycast as rc
 from kerberos.sim.field_cast import FieldCaster
 from kerberos.sim.scene import LIGHT_DIR, MARKER_BAND, RobotBox, Scene, lambert
+from kerberos.sim.tolerances import TrueRobot
 from kerberos.world import geometry as g
 from kerberos.world.field import NOMINAL_BGR, Color, FieldConfig
 from kerberos.world.robot import RobotConfig
@@ -116,14 +117,19 @@ class _View:
 
 
 class Renderer:
-    """Renders the stereo pair (left/right) and the fisheye of our keeper for a ``Scene``."""
+    """Renders the stereo pair (left/right) and the fisheye of our keeper for a ``Scene``.
+
+    The cameras are those of ``body``, the robot as built (``kerberos.sim.tolerances``);
+    without one, a robot built exactly to the drawing ``robot``.
+    """
 
     def __init__(self, field: FieldConfig, robot: RobotConfig, seed: int, noise_sigma: float = 6.0,
-                 exposure_s: float = 0.01):
+                 exposure_s: float = 0.01, body: TrueRobot | None = None):
         self.field, self.robot, self.exposure_s = field, robot, exposure_s
-        self._rig = robot.stereo_rig()
+        self.body = body if body is not None else TrueRobot.exact(robot)
+        self._rig = self.body.stereo_rig()
         self._views = {"left": _View(self._rig.left), "right": _View(self._rig.right),
-                       "fisheye": _View(robot.fisheye_model(), (robot.T_robot_fisheye(), robot))}
+                       "fisheye": _View(self.body.fisheye_model(), (self.body.T_robot_fisheye(), robot))}
         self._field_caster = FieldCaster(field, np.random.default_rng([seed, 2]))
         self._init_noise(seed, noise_sigma)
 
@@ -140,11 +146,11 @@ class Renderer:
         """T_field_cam (4, 4) of camera 'left', 'right' (head at ``pan_rad``) or 'fisheye'."""
         T_field_robot = g.field_from_robot(*keeper_xy_theta)
         if camera == "fisheye":
-            return T_field_robot @ self.robot.T_robot_fisheye()
+            return T_field_robot @ self.body.T_robot_fisheye()
         if camera not in ("left", "right"):
             raise ValueError(f"camera must be 'left', 'right' or 'fisheye', got {camera!r}")
         mount = self._rig.T_head_left() if camera == "left" else self._rig.T_head_right()
-        return T_field_robot @ self.robot.T_robot_head(pan_rad) @ mount
+        return T_field_robot @ self.body.T_robot_head(pan_rad) @ mount
 
     def render_stereo(self, camera: str, scene: Scene, pan_rad: float, pan_rate_radps: float,
                       out: np.ndarray) -> None:
