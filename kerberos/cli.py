@@ -318,11 +318,14 @@ def _calibrate_parser(sub) -> None:
     c = sub.add_parser("calibrate", help="calibrate the stereo rig, colour tables and the ball classifier")
     what = c.add_subparsers(dest="what", required=True, parser_class=_Parser)
     st = what.add_parser("stereo", help="stereo rig from chessboard pairs leftNN/rightNN")
-    st.add_argument("dir", type=Path)
+    st.add_argument("dir", type=Path, nargs="?", help="the pairs (with --sim: where the hall's pairs are written)")
     st.add_argument("--board", default="9x6", help="inner corners COLSxROWS (default 9x6)")
-    st.add_argument("--square", type=float, required=True, help="side of a square; lengths come out in its unit")
+    st.add_argument("--square", type=float, help="side of a square; lengths come out in its unit (--sim: 0.06 m)")
+    st.add_argument("--poses", type=Path, help="JSON of known board places: also measure the head's pose (metres)")
     st.add_argument("--out", type=Path, required=True, help="calibration file (JSON) for vision.stereo_calibration")
     st.add_argument("--json", type=Path, help="write the summary (rms, baseline, pairs) as JSON")
+    _sim_calib_flags(st)
+    st.add_argument("--pairs", type=_positive_int, default=24, help="--sim: chessboard pairs to take")
     co = what.add_parser("colors", help="colour tables (RGB-set and HSV) from labelled images")
     src = co.add_mutually_exclusive_group(required=True)
     src.add_argument("--yolo", type=Path, metavar="DIR", help="images with YOLO boxes; class 0 is the ball")
@@ -343,6 +346,16 @@ def _calibrate_parser(sub) -> None:
     ba.add_argument("--json", type=Path, help="write the training figures as JSON")
 
 
+def _sim_calib_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--sim", action="store_true", help="calibrate the simulated hall's robot from its own images")
+    p.add_argument("--config", type=Path, help="--sim: TOML config of the hall (sim.robot_seed, sim.seed, ...)")
+    p.add_argument("--seed", type=int, help="--sim: the hall's seed (sim.seed)")
+
+
+def _sim_calib_config(args):
+    return _load_config(args, {"sim.seed": args.seed} if args.seed is not None else {})
+
+
 def _progress(what: str):
     def show(done: int, total: int, name: str) -> None:
         sys.stderr.write(f"\r{what} {done}/{total} {name:<24}")
@@ -360,13 +373,7 @@ def _write_json(path: Path | None, data: dict) -> None:
 
 def _calibrate(args) -> int:
     if args.what == "stereo":
-        from kerberos.calib.stereo import calibrate, format_summary, parse_board
-        from kerberos.io.datasets import save_stereo_calibration
-
-        cal, summary = calibrate(args.dir, parse_board(args.board), args.square, _progress("corners"))
-        save_stereo_calibration(args.out, cal, {"pairs_used": summary["pairs_used"]})
-        print(format_summary(summary))
-        _write_json(args.json, summary)
+        return _calibrate_stereo(args)
     elif args.what == "colors":
         from kerberos.calib.colors import run_colors
 
@@ -375,6 +382,36 @@ def _calibrate(args) -> int:
         from kerberos.calib.ball import run_ball
 
         return run_ball(args, _progress("images"), _write_json)
+    return 0
+
+
+def _calibrate_stereo(args) -> int:
+    import tempfile
+
+    from kerberos.calib.stereo import calibrate, calibrate_head, format_summary, parse_board
+    from kerberos.io.datasets import save_stereo_calibration
+
+    board = parse_board(args.board)
+    square, poses, folder = args.square, args.poses, args.dir
+    with tempfile.TemporaryDirectory(prefix="kerberos-calib-") as tmp:
+        if args.sim:
+            from kerberos.sim.chessboard import POSES_FILE, stereo_views
+
+            cfg = _sim_calib_config(args)
+            folder = folder or Path(tmp)
+            square = square or 0.06
+            stereo_views(cfg, folder, args.pairs, _progress("hall"), board, square)
+            poses = folder / POSES_FILE
+        elif folder is None or square is None:
+            raise UserError("calibrate stereo: give DIR and --square, or --sim")
+        cal, summary = calibrate(folder, board, square, _progress("corners"))
+        if poses is not None:
+            cfg = _sim_calib_config(args) if args.sim else _load_config(args, {})
+            cal, head = calibrate_head(cal, folder, poses, board, cfg.robot)
+            summary.update(head)
+        save_stereo_calibration(args.out, cal, {"pairs_used": summary["pairs_used"]})
+    print(format_summary(summary))
+    _write_json(args.json, summary)
     return 0
 
 

@@ -7,12 +7,20 @@ The result file is what ``vision.stereo_calibration`` names for the stereo locat
 
 from __future__ import annotations
 
+import dataclasses
+import json
+import math
 import re
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
+
 from kerberos.io import datasets as ds
-from kerberos.world.vision.calibration import StereoCalibration, board_points, calibrate_stereo, find_corners
+from kerberos.world.robot import RobotConfig
+from kerberos.world.vision.calibration import (
+    StereoCalibration, board_points, board_pose, calibrate_stereo, find_corners, head_pose,
+)
 
 Progress = Callable[[int, int, str], None]
 
@@ -71,11 +79,55 @@ def calibrate(folder: Path, board: tuple[int, int], square: float,
     return cal, summary
 
 
+def calibrate_head(cal: StereoCalibration, folder: Path, poses: Path, board: tuple[int, int],
+                   robot: RobotConfig) -> tuple[StereoCalibration, dict]:
+    """The left camera's pose on the head, from pairs whose board stood at a known place.
+
+    ``poses`` (JSON): ``{"views": [{"pair": "01", "pan_rad": ..., "T_robot_board": 4x4}]}``,
+    the board's place in the robot frame (metres, the board's corner frame of
+    ``board_points``) and the angle the pan board reported. The board's square must be in
+    metres. Error handling: a missing or malformed file, or no usable view, is a DataError.
+    """
+    try:
+        views = json.loads(Path(poses).read_text())["views"]
+        views = {v["pair"]: (float(v["pan_rad"]), np.array(v["T_robot_board"], float).reshape(4, 4)) for v in views}
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ds.DataError(f"{poses}: not a poses file ({exc})") from None
+    pairs, _ = ds.stereo_pairs(folder)
+    robot_boards, left_boards, heads, used = [], [], [], []
+    for name, lp, _ in pairs:
+        if name not in views:
+            continue
+        corners = find_corners(ds.read_image(lp, gray=True), board)
+        if corners is None:
+            continue
+        pan, T_robot_board = views[name]
+        robot_boards.append(T_robot_board)
+        left_boards.append(board_pose(corners, board, cal.square, cal.K1, cal.D1))
+        heads.append(robot.T_robot_head(pan))
+        used.append(name)
+    if not used:
+        raise ds.DataError(f"{poses}: no view of a known board place shows the board")
+    T, res = head_pose(robot_boards, left_boards, heads)
+    nominal = robot.stereo_rig().T_head_left()
+    d = np.linalg.inv(nominal) @ T
+    summary = {"head_views": len(used), "head_residual_mm_p50": float(np.median(res[:, 0]) * 1e3),
+               "head_residual_deg_p50": float(math.degrees(np.median(res[:, 1]))),
+               "head_vs_drawing_deg": float(math.degrees(np.arccos(np.clip((np.trace(d[:3, :3]) - 1) / 2, -1, 1)))),
+               "head_vs_drawing_mm": float(np.linalg.norm(d[:3, 3]) * 1e3)}
+    return dataclasses.replace(cal, T_head_left=T), summary
+
+
 def format_summary(s: dict) -> str:
+    head = ""
+    if "head_views" in s:
+        head = (f"\n  head pose from {s['head_views']} views of known board places: {s['head_vs_drawing_deg']:.2f} deg, "
+                f"{s['head_vs_drawing_mm']:.1f} mm from the drawing; views agree within "
+                f"{s['head_residual_deg_p50']:.3f} deg, {s['head_residual_mm_p50']:.1f} mm (p50)")
     return "\n".join([
         f"stereo calibration: {len(s['pairs_used'])} pairs used, {len(s['pairs_rejected'])} rejected"
         + "".join(f"\n  rejected {r['pair']}: {r['reason']}" for r in s["pairs_rejected"]),
         f"  rms {s['rms_px']:.3f} px (left alone {s['rms_left_px']:.3f}, right alone {s['rms_right_px']:.3f})",
         f"  baseline {s['baseline']:.4f} (unit of --square = {s['square']:g}); focal {s['focal_px'][0]:.1f} / "
-        f"{s['focal_px'][1]:.1f} px; image {s['image_size_px'][0]}x{s['image_size_px'][1]}",
+        f"{s['focal_px'][1]:.1f} px; image {s['image_size_px'][0]}x{s['image_size_px'][1]}" + head,
     ])

@@ -144,24 +144,23 @@ class Renderer:
     def camera_pose(self, camera: str, keeper_xy_theta: tuple[float, float, float],
                     pan_rad: float = 0.0) -> np.ndarray:
         """T_field_cam (4, 4) of camera 'left', 'right' (head at ``pan_rad``) or 'fisheye'."""
-        T_field_robot = g.field_from_robot(*keeper_xy_theta)
-        if camera == "fisheye":
-            return T_field_robot @ self.body.T_robot_fisheye()
-        if camera not in ("left", "right"):
-            raise ValueError(f"camera must be 'left', 'right' or 'fisheye', got {camera!r}")
-        mount = self._rig.T_head_left() if camera == "left" else self._rig.T_head_right()
-        return T_field_robot @ self.body.T_robot_head(pan_rad) @ mount
+        return self.body.T_field_camera(camera, keeper_xy_theta, pan_rad)
 
     def render_stereo(self, camera: str, scene: Scene, pan_rad: float, pan_rate_radps: float,
-                      out: np.ndarray) -> None:
+                      out: np.ndarray, overlay=None) -> None:
         """Render camera 'left' or 'right' of the head at ``pan_rad`` into ``out`` (H, W, 3) uint8 BGR.
 
         ``pan_rate_radps`` smears the image horizontally by pan_rate * exposure * f pixels.
+        ``overlay(model, bgr, T_field_cam)``, if given, paints into the clean image before the
+        camera's faults (a calibration target held in front of the head).
         """
         if camera not in ("left", "right"):
             raise ValueError(f"camera must be 'left' or 'right', got {camera!r}")
         view = self._views[camera]
-        self._render(view, self.camera_pose(camera, scene.keeper_xy_theta, pan_rad), scene, out)
+        pose = self.camera_pose(camera, scene.keeper_xy_theta, pan_rad)
+        self._render(view, pose, scene, out)
+        if overlay is not None:
+            overlay(view.model, view.bgr, pose)
         smear_px = abs(pan_rate_radps) * self.exposure_s * view.model.fx_px
         if smear_px > 1.0:
             cv2.filter2D(view.bgr, -1, _smear_kernel(smear_px), dst=view.tmp, borderType=cv2.BORDER_REFLECT)

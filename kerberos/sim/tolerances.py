@@ -161,6 +161,43 @@ class TrueRobot:
         """The head at its true angle ``pan_rad`` (the keeper's ``pan_rad()`` says where it truly is)."""
         return self.robot.T_robot_head(pan_rad)
 
+    def T_field_camera(self, camera: str, keeper_xy_theta, pan_rad: float = 0.0) -> np.ndarray:
+        """T_field_cam (4, 4) of camera 'left', 'right' (head truly at ``pan_rad``) or 'fisheye'."""
+        T_field_robot = g.field_from_robot(*keeper_xy_theta)
+        if camera == "fisheye":
+            return T_field_robot @ self.T_fisheye
+        if camera not in ("left", "right"):
+            raise ValueError(f"camera must be 'left', 'right' or 'fisheye', got {camera!r}")
+        rig = self.stereo_rig()
+        mount = rig.T_head_left() if camera == "left" else rig.T_head_right()
+        return T_field_robot @ self.T_robot_head(pan_rad) @ mount
+
+    def model(self, camera: str):
+        return {"left": self.left, "right": self.right, "fisheye": self.fisheye}[camera]
+
+    def ball_wholly_inside(self, camera: str, keeper_xy_theta, pan_rad: float, ball_xyz_m, radius_m: float) -> bool:
+        """Does the true camera see the whole ball inside its image (its outline on no border)?"""
+        T = g.invert(self.T_field_camera(camera, keeper_xy_theta, pan_rad))
+        c = g.apply(T, np.asarray(ball_xyz_m, dtype=np.float64))
+        dist = float(np.linalg.norm(c))
+        if dist <= radius_m * 1.01:
+            return False
+        u = c / dist
+        e1 = np.cross(u, [0.0, 1.0, 0.0] if abs(u[1]) < 0.9 else [1.0, 0.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(u, e1)
+        phi = np.linspace(0.0, 2 * math.pi, 16, endpoint=False)
+        reach = radius_m / math.sqrt(1.0 - (radius_m / dist) ** 2)
+        pts = c + reach * (np.outer(np.cos(phi), e1) + np.outer(np.sin(phi), e2))
+        m = self.model(camera)
+        uv = m.project(pts)
+        if not np.isfinite(uv).all():
+            return False
+        inside = (uv[:, 0] >= 0.5) & (uv[:, 0] <= m.width_px - 1.5) & (uv[:, 1] >= 0.5) & (uv[:, 1] <= m.height_px - 1.5)
+        if camera == "fisheye":  # and inside the lens circle
+            inside &= np.isfinite(m.rays(uv)).all(axis=1)
+        return bool(inside.all())
+
     def describe(self) -> dict:
         """How this robot differs from the drawing ``nominal``-free: plain numbers for the notes."""
         r = self.robot

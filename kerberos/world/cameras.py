@@ -178,18 +178,29 @@ class StereoRig:
     # (4x4, OpenCV's R, T of stereoCalibrate); it replaces the nominal mount of the right
     # camera, the left one keeps its nominal place on the head
     measured_T_right_left: np.ndarray | None = field(default=None, compare=False, repr=False)
+    # a head calibration: the measured pose of the left camera on the head (4x4), which takes
+    # in the head's true tilt and the pan's true zero; without it the nominal mount
+    measured_T_head_left: np.ndarray | None = field(default=None, compare=False, repr=False)
     _rect: dict = field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
     def calibrated(cls, left: PinholeModel, right: PinholeModel, T_right_left: np.ndarray,
-                   rectification: dict[str, np.ndarray]) -> "StereoRig":
-        """A rig from stereo calibration: measured intrinsics, pose and rectification (R1, R2, P1, P2, Q)."""
+                   rectification: dict[str, np.ndarray], T_head_left: np.ndarray | None = None) -> "StereoRig":
+        """A rig from stereo calibration: measured intrinsics, pose and rectification (R1, R2, P1, P2, Q),
+        and where it was measured, the left camera's pose on the head."""
         T = np.array(T_right_left, dtype=np.float64)
         T.setflags(write=False)
+        head = None
+        if T_head_left is not None:
+            head = np.array(T_head_left, dtype=np.float64)
+            head.setflags(write=False)
         rect = {k: np.array(rectification[k], dtype=np.float64) for k in ("R1", "R2", "P1", "P2", "Q")}
-        return cls(left, right, float(np.linalg.norm(T[:3, 3])), measured_T_right_left=T, _rect=rect)
+        return cls(left, right, float(np.linalg.norm(T[:3, 3])), measured_T_right_left=T,
+                   measured_T_head_left=head, _rect=rect)
 
     def T_head_left(self) -> np.ndarray:
+        if self.measured_T_head_left is not None:
+            return np.array(self.measured_T_head_left)
         return g.transform(g.R_BODY_OPTICAL, (0.0, self.baseline_m / 2.0, 0.0))
 
     def T_head_right(self) -> np.ndarray:

@@ -24,6 +24,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from kerberos.world import geometry as g
 from kerberos.world.cameras import PinholeModel, StereoRig
 
 SUBPIX_WINDOW = (11, 11)  # half-size of cornerSubPix's search window (px), OpenCV's sample value
@@ -45,11 +46,20 @@ def board_points(board: tuple[int, int], square: float) -> np.ndarray:
 
 
 def find_corners(gray: np.ndarray, board: tuple[int, int]) -> np.ndarray | None:
-    """Sub-pixel inner corners of a chessboard in a grey image (H, W) uint8 -> (N, 1, 2) float32, or None."""
+    """Sub-pixel inner corners of a chessboard in a grey image (H, W) uint8 -> (N, 1, 2) float32, or None.
+
+    cornerSubPix's window must stay inside the squares around a corner: OpenCV's 11 x 11
+    half-window, smaller where the squares are small (a 320 x 240 camera sees a board's
+    squares 10-20 px wide; a window larger than a square pulls the corner off).
+    """
     found, corners = cv2.findChessboardCorners(gray, board)
     if not found:
         return None
-    return cv2.cornerSubPix(gray, corners, SUBPIX_WINDOW, (-1, -1), SUBPIX_CRITERIA)
+    cols = board[0]
+    grid = corners.reshape(-1, cols, 2)
+    square_px = float(np.median(np.linalg.norm(np.diff(grid, axis=1), axis=-1)))
+    half = int(max(2, min(SUBPIX_WINDOW[0], square_px * 0.4)))
+    return cv2.cornerSubPix(gray, corners, (half, half), (-1, -1), SUBPIX_CRITERIA)
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -77,8 +87,17 @@ class StereoCalibration:
     rms_left_px: float
     rms_right_px: float
     square: float  # side of a chessboard square, in the unit of T
+    # the left camera's pose on the pan head (4x4, head frame of ``RobotConfig.T_robot_head``),
+    # from views of boards at known places (``head_pose``); None: not measured, nominal mount
+    T_head_left: np.ndarray | None = None
 
     def __post_init__(self) -> None:
+        if self.T_head_left is not None:
+            h = np.array(self.T_head_left, dtype=np.float64)
+            if h.shape != (4, 4) or not np.isfinite(h).all():
+                raise ValueError(f"stereo calibration: T_head_left must be 4x4 finite numbers, got {h.shape}")
+            h.setflags(write=False)
+            object.__setattr__(self, "T_head_left", h)
         for name, shape in _MATRICES.items():
             a = np.array(getattr(self, name), dtype=np.float64)
             if a.size != int(np.prod(shape)) or not np.isfinite(a).all():
@@ -102,6 +121,8 @@ class StereoCalibration:
         out.update({name: getattr(self, name).tolist() for name in _MATRICES})
         out.update(rms_px=self.rms_px, rms_left_px=self.rms_left_px, rms_right_px=self.rms_right_px,
                    square=self.square, baseline=self.baseline)
+        if self.T_head_left is not None:
+            out["T_head_left"] = self.T_head_left.tolist()
         return out
 
     @classmethod
@@ -112,7 +133,7 @@ class StereoCalibration:
         if missing:
             raise ValueError(f"stereo calibration: missing {', '.join(missing)}")
         try:
-            return cls(**{n: data[n] for n in names})
+            return cls(**{n: data[n] for n in names}, T_head_left=data.get("T_head_left"))
         except TypeError as exc:
             raise ValueError(f"stereo calibration: {exc}") from None
 
@@ -128,7 +149,7 @@ class StereoCalibration:
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = self.R, self.T
         rect = {"R1": self.R1, "R2": self.R2, "P1": self.P1, "P2": self.P2, "Q": self.Q}
-        return StereoRig.calibrated(self.camera("left"), self.camera("right"), T, rect)
+        return StereoRig.calibrated(self.camera("left"), self.camera("right"), T, rect, self.T_head_left)
 
 
 def calibrate_stereo(object_points: list[np.ndarray], left: list[np.ndarray], right: list[np.ndarray],
@@ -150,3 +171,46 @@ def calibrate_stereo(object_points: list[np.ndarray], left: list[np.ndarray], ri
                                                 flags=cv2.CALIB_ZERO_DISPARITY, alpha=0)
     return StereoCalibration(tuple(image_size_px), K1, D1.ravel()[:5], K2, D2.ravel()[:5], R, T.ravel(),
                              R1, R2, P1, P2, Q, float(rms), float(rms_l), float(rms_r), float(square))
+
+
+def board_pose(corners: np.ndarray, board: tuple[int, int], square: float, K: np.ndarray,
+               D: np.ndarray) -> np.ndarray:
+    """T_cam_board (4, 4) of a chessboard from its corners (N, 1, 2) in a calibrated camera (solvePnP)."""
+    ok, rvec, tvec = cv2.solvePnP(board_points(board, square), corners, K, D, flags=cv2.SOLVEPNP_ITERATIVE)
+    if not ok:
+        raise ValueError("solvePnP found no board pose")
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = cv2.Rodrigues(rvec)[0], tvec.ravel()
+    return T
+
+
+def mean_transform(transforms: list[np.ndarray]) -> np.ndarray:
+    """The rigid transform nearest to the mean of several (4, 4): rotations by SVD, translations averaged."""
+    Ts = np.asarray(transforms, dtype=np.float64)
+    u, _, vt = np.linalg.svd(Ts[:, :3, :3].sum(axis=0))
+    R = u @ vt
+    if np.linalg.det(R) < 0:
+        u[:, -1] *= -1
+        R = u @ vt
+    out = np.eye(4)
+    out[:3, :3], out[:3, 3] = R, Ts[:, :3, 3].mean(axis=0)
+    return out
+
+
+def head_pose(T_robot_boards: list[np.ndarray], T_left_boards: list[np.ndarray],
+              T_robot_heads: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The left camera's pose on the head from boards at known places (seed 4.3.2, "camera positions").
+
+    Per view: the board's pose in the robot frame (where it was put), its pose seen by the left
+    camera (``board_pose``) and the head frame the robot's drawing gives for the pan angle the
+    board reported. Each view gives T_head_left = T_head_robot T_robot_board T_board_left; the
+    views are averaged. Returns (T_head_left (4, 4), per-view residuals (N, 2): metres and radians
+    of each view against the mean), which take in the head's true tilt and the pan's true zero.
+    """
+    views = [g.invert(h) @ b @ g.invert(c) for b, c, h in zip(T_robot_boards, T_left_boards, T_robot_heads)]
+    mean = mean_transform(views)
+    res = []
+    for v in views:
+        d = g.invert(mean) @ v
+        res.append((float(np.linalg.norm(d[:3, 3])), float(np.arccos(np.clip((np.trace(d[:3, :3]) - 1) / 2, -1, 1)))))
+    return mean, np.asarray(res)
