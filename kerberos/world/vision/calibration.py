@@ -58,7 +58,7 @@ def find_corners(gray: np.ndarray, board: tuple[int, int]) -> np.ndarray | None:
     cols = board[0]
     grid = corners.reshape(-1, cols, 2)
     square_px = float(np.median(np.linalg.norm(np.diff(grid, axis=1), axis=-1)))
-    half = int(max(2, min(SUBPIX_WINDOW[0], square_px * 0.4)))
+    half = int(max(2, min(SUBPIX_WINDOW[0], square_px * 0.6)))
     return cv2.cornerSubPix(gray, corners, (half, half), (-1, -1), SUBPIX_CRITERIA)
 
 
