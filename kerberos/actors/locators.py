@@ -90,7 +90,7 @@ class StereoLocator(Actor):
         newest = max(left, right, key=lambda r: r.t_ns)
         if self.pan.homing_at(left.t_ns) or self.pan.homing_at(right.t_ns):
             self.stats.extra["homing"] = self.stats.extra.get("homing", 0) + 1  # pan unknown: no fix
-            return [Out("ball_stereo", _caused_by(not_seen("stereo", left.t_ns, left.seq), newest))]
+            return [Out("ball_stereo", _caused_by(not_seen("stereo", left.t_ns, left.seq, miss="homing"), newest))]
         vl, vr = self.reader.view(left), self.reader.view(right)
         if vl is None or vr is None:
             self.stats.frames_torn += 1

@@ -222,6 +222,8 @@ def _collect(result: MatchResult, hall: Hall, traffic: Traffic) -> None:
                                   "n": v.latency_n}
                               for k, v in traffic.health.items() if v.latency_n}
     result.kicks_fired = hall.keeper.kicks_fired()
+    result.robot_build = {"tolerances": hall.cfg.sim.tolerances, "pan_lost_steps": hall.keeper.lost_steps(),
+                          **hall.body.describe()}
 
 
 async def _settle_health(traffic: Traffic, cfg) -> None:
@@ -238,7 +240,7 @@ async def run_match(cfg, shots, progress=None, log_dir=None, verbose: bool = Fal
         hall.open()  # inside: what a failed open made is closed again
         stack_cfg = hall.stack_config()
         names = [s.name for s in registry.resolve(stack_cfg.launch.actors)]
-        scorer = Scorer(cfg, result)
+        scorer = Scorer(cfg, result, hall.body)
         traffic = Traffic(hall.bus, scorer, result)
         local_clock = None
         if cfg.launch.processes:
@@ -256,6 +258,7 @@ async def run_match(cfg, shots, progress=None, log_dir=None, verbose: bool = Fal
                 await match.play(shots, progress)
                 await _settle_health(traffic, cfg)
                 _collect(result, hall, traffic)
+                scorer.finish()
                 stack_task.cancel()
                 traffic_task.cancel()
         except BaseExceptionGroup as eg:
@@ -273,7 +276,7 @@ async def run_hall(cfg, shots, on_ready: Callable[[Hall], None], progress=None) 
     try:
         hall.open()
         names = [s.name for s in registry.resolve(cfg.launch.actors)]
-        scorer = Scorer(cfg, result)
+        scorer = Scorer(cfg, result, hall.body)
         traffic = Traffic(hall.bus, scorer, result)
         match = MatchPlay(hall, traffic, scorer, result)
         async with asyncio.TaskGroup() as tg:
@@ -283,6 +286,7 @@ async def run_hall(cfg, shots, on_ready: Callable[[Hall], None], progress=None) 
             await match.play(shots, progress)
             await _settle_health(traffic, cfg)
             _collect(result, hall, traffic)
+            scorer.finish()
             traffic_task.cancel()
     finally:
         hall.close()

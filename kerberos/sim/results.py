@@ -10,6 +10,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from kerberos.sim.vision_stats import format_lines
 from kerberos.world.field import FieldConfig
 
 
@@ -46,6 +47,9 @@ class MatchResult:
     health: dict = field(default_factory=dict)
     board_errors: dict = field(default_factory=dict)
     wall_s: float = 0.0
+    vision: dict = field(default_factory=dict)  # per camera: detection rate, misses, error by band (vision_stats)
+    vision_points: dict = field(default_factory=dict)  # per camera: (distance, motion, relative error) of each fix
+    robot_build: dict = field(default_factory=dict)  # the hall's true robot against the drawing (tolerances)
 
     def summary(self) -> dict:
         n = Counter(s.outcome for s in self.shots)
@@ -68,6 +72,7 @@ class MatchResult:
                           "velocity_mps": list(s.velocity_mps), "outcome": s.outcome, "end": s.end,
                           "on_target": s.on_target, "duration_s": round(s.duration_s, 3)} for s in self.shots],
             "health": self.health, "board_crc_errors": self.board_errors,
+            "vision": self.vision, "robot_build": self.robot_build,
         }
 
     def _latency(self) -> dict:
@@ -115,6 +120,8 @@ def format_table(s: dict) -> str:
         st = s[cam]
         rows.append((f"{label} error m p50/p95 (n={st['n']})", f"{m(st['error_m']['p50'])} / {m(st['error_m']['p95'])}"))
         rows.append((f"{label} error / distance p50/p95", f"{pct(st['relative']['p50'])} / {pct(st['relative']['p95'])}"))
+    for cam, v in s.get("vision", {}).items():
+        rows.extend(format_lines(cam, v))
     for cam, f in s["frames"].items():
         rows.append((f"frames {cam} processed/dropped", f"{f['processed']} / {f['dropped']}"))
     lat = s["latency_ms"]

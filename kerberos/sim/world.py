@@ -34,6 +34,7 @@ class Truth:
     ball_in_play: bool
     pan_rad: float = 0.0
     pan_rate_radps: float = 0.0
+    ball_speed_mps: float = 0.0
 
 
 class SimWorld:
@@ -116,7 +117,8 @@ class SimWorld:
     def truth(self) -> Truth:
         b = self.ball
         k = self.keeper
-        return Truth(self.t_ns, (b.x_m, b.y_m, b.z_m), k.pose(), self.in_play, k.pan_rad(), k.pan_rate_radps())
+        return Truth(self.t_ns, (b.x_m, b.y_m, b.z_m), k.pose(), self.in_play, k.pan_rad(), k.pan_rate_radps(),
+                     b.speed_mps())
 
 
 def ball_in_robot_frame(truth: Truth) -> np.ndarray:

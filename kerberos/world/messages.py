@@ -96,6 +96,10 @@ class FrameRef:
 
 # --- perception -------------------------------------------------------------------------
 
+MISS_REASONS = ("", "no_blob", "no_blob_left", "no_blob_right", "border", "pan_fast", "unsynced", "rays_apart",
+                "implausible", "homing", "in_body", "in_air", "outside_lens")
+
+
 @dataclass(frozen=True, slots=True)
 class BallObservation:
     """Where one ball locator saw the ball, in robot-local coordinates (seed 4.3.5, 4.4.2)."""
@@ -117,6 +121,8 @@ class BallObservation:
     cause_camera: str = CAUSE_CAMERA(default="none")
     cause_seq: int = rng(0, _T_MAX, default=0)
     cause_t_ns: int = rng(0, _T_MAX, default=0)
+    # why a frame gave no fix ("" when seen): for the statistics of misses
+    miss: str = choice(*MISS_REASONS, default="")
 
 
 @dataclass(frozen=True, slots=True)

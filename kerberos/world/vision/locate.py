@@ -22,11 +22,12 @@ from kerberos.world.vision.candidates import BallClassifier, BallFinder
 from kerberos.world.vision.colors import ColorTable, mask_from_lut
 
 
-def not_seen(source: str, t_ns: int, seq: int, bearing_rad: float = 0.0, area_px: int = 0) -> BallObservation:
-    """An observation of a frame in which no ball was found (or that could not be used)."""
+def not_seen(source: str, t_ns: int, seq: int, bearing_rad: float = 0.0, area_px: int = 0,
+             miss: str = "no_blob") -> BallObservation:
+    """An observation of a frame in which no ball was found (or that could not be used), and why."""
     return BallObservation(source=source, frame_seq=seq, t_ns=t_ns, seen=False, x_m=0.0, y_m=0.0, z_m=0.0,
                            distance_m=0.0, bearing_rad=bearing_rad, sigma_m=0.0, blob_area_px=area_px,
-                           disparity_px=0.0)
+                           disparity_px=0.0, miss=miss)
 
 
 def _max_range_m(field: FieldConfig) -> float:
@@ -88,11 +89,12 @@ class StereoBallLocator:
         prev = self._prev_right
         self._prev_right = None
         if blob_r is None or blob_l is None:
-            return not_seen("stereo", left_t_ns, seq)
+            return not_seen("stereo", left_t_ns, seq,
+                            miss="no_blob" if blob_l is blob_r else "no_blob_left" if blob_l is None else "no_blob_right")
         if _cut_by_border(blob_l, left.shape) or _cut_by_border(blob_r, right.shape):
             # a ball cut by the image border has no trustworthy centre of mass; the seed's
             # correction (eq. 10) models occlusion by objects, and the fisheye sees it anyway
-            return not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
+            return not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px, miss="border")
         rl = st.rectify_blob(blob_l, self.rig.left, self._R1, self._P1)
         rr = st.rectify_blob(blob_r, self.rig.right, self._R2, self._P2)
         # widths within a pixel or two (or a fifth of the ball, for blur and noise) are no occlusion
@@ -101,24 +103,25 @@ class StereoBallLocator:
         ray_r = self._ray(u_right, rr.v_px, self._Pinv2, self._R2, self._T_head_right, pan_right_rad)
         self._prev_right = (right_t_ns, *ray_r)
         if abs(pan_rate_radps) > self.max_pan_rate_radps:
-            return not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
+            return not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px, miss="pan_fast")
         synced = prev is not None and 0 < right_t_ns - prev[0] < self.max_gap_ns
         if not synced and abs(right_t_ns - left_t_ns) > self.sync_free_ns:
-            return not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
+            return not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px, miss="unsynced")
         o_r, d_r = st.interpolate_ray(left_t_ns, prev, self._prev_right, self.max_gap_ns)
         o_l, d_l = self._ray(rl.u_px, rl.v_px, self._Pinv1, self._R1, self._T_head_left, pan_left_rad)
         p, gap = st.closest_point(o_l, d_l, o_r, d_r)
         if p is None:
-            return not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
+            return not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px, miss="rays_apart")
         head = self.robot.T_robot_head(pan_left_rad)[:3, 3]
         dist = float(np.linalg.norm(p - head))
         # the same ball gives rays that meet; a blob far too big or small for its distance is not the ball
         seen_px = max(rl.width_px, blob_l.height_px)
         expected_px = st.expected_diameter_px(dist, self.f_px, self.field.ball_radius_m)
         lo, hi = self.size_ratio
-        if (dist > self.max_range_m or gap > self.max_gap_m + self.max_gap_rel * dist
-                or not lo * expected_px <= seen_px <= hi * expected_px):
-            return not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px)
+        if gap > self.max_gap_m + self.max_gap_rel * dist:
+            return not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px, miss="rays_apart")
+        if dist > self.max_range_m or not lo * expected_px <= seen_px <= hi * expected_px:
+            return not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px, miss="implausible")
         x, y, z = (float(c) for c in p)
         depth = float(d_l @ (p - o_l))  # along the left ray: what the disparity measures
         sigma = st.disparity_sigma_m(depth, self.f_px, self.baseline_m, self.sigma_disp_px)
@@ -194,10 +197,12 @@ class FisheyeBallLocator:
             return not_seen("fisheye", t_ns, seq)
         fix = fe.fisheye_fix(self.model, self.T_robot_cam, blob.cx_px, blob.cy_px,
                              self.field.ball_radius_m, self.max_range_m)
-        if fix is None or (fix.on_ground and self._in_body(fix.x_m, fix.y_m)):
-            return not_seen("fisheye", t_ns, seq, area_px=blob.area_px)
+        if fix is None:
+            return not_seen("fisheye", t_ns, seq, area_px=blob.area_px, miss="outside_lens")
+        if fix.on_ground and self._in_body(fix.x_m, fix.y_m):
+            return not_seen("fisheye", t_ns, seq, area_px=blob.area_px, miss="in_body")
         if not fix.on_ground:
-            return not_seen("fisheye", t_ns, seq, bearing_rad=fix.bearing_rad, area_px=blob.area_px)
+            return not_seen("fisheye", t_ns, seq, bearing_rad=fix.bearing_rad, area_px=blob.area_px, miss="in_air")
         sigma = self.sigma_px * float(self.metres_per_px[int(round(blob.cy_px)), int(round(blob.cx_px))])
         return BallObservation(source="fisheye", frame_seq=seq, t_ns=t_ns, seen=True, x_m=fix.x_m, y_m=fix.y_m,
                                z_m=self.field.ball_radius_m, distance_m=fix.range_m, bearing_rad=fix.bearing_rad,
