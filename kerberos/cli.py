@@ -339,6 +339,14 @@ def _calibrate_parser(sub) -> None:
     co.add_argument("--out", type=Path, required=True, help="colour table (.npz) for vision.color_table")
     co.add_argument("--json", type=Path, help="write the accuracies as JSON")
     co.add_argument("--png", type=Path, help="accuracy chart under light changes")
+    fe = what.add_parser("fisheye", help="fisheye model (seed's polar or OpenCV's) from balls at known places")
+    fe.add_argument("dir", type=Path, nargs="?", help="positions.json and its images (with --sim: written here)")
+    fe.add_argument("--model", choices=("polar", "opencv"), default="opencv", help="the model written to --out")
+    fe.add_argument("--table", type=Path, help="colour table (default: the HSV table)")
+    fe.add_argument("--out", type=Path, required=True, help="calibration file (JSON) for vision.fisheye_calibration")
+    fe.add_argument("--json", type=Path, help="write both models' held-back errors as JSON")
+    _sim_calib_flags(fe)
+    fe.add_argument("--views", type=_positive_int, default=120, help="--sim: balls to place")
     ba = what.add_parser("ball", help="ball classifier of the colour candidates, from YOLO-labelled images")
     ba.add_argument("--yolo", type=Path, required=True, metavar="DIR")
     ba.add_argument("--table", type=Path, required=True, help="colour table (kerberos calibrate colors)")
@@ -374,6 +382,8 @@ def _write_json(path: Path | None, data: dict) -> None:
 def _calibrate(args) -> int:
     if args.what == "stereo":
         return _calibrate_stereo(args)
+    if args.what == "fisheye":
+        return _calibrate_fisheye(args)
     elif args.what == "colors":
         from kerberos.calib.colors import run_colors
 
@@ -412,6 +422,35 @@ def _calibrate_stereo(args) -> int:
         save_stereo_calibration(args.out, cal, {"pairs_used": summary["pairs_used"]})
     print(format_summary(summary))
     _write_json(args.json, summary)
+    return 0
+
+
+def _calibrate_fisheye(args) -> int:
+    import tempfile
+
+    from kerberos.calib.fisheye import fit_both, format_scores, read_views
+    from kerberos.io import datasets as ds
+    from kerberos.world.vision.colors import ColorTable
+
+    cfg = _sim_calib_config(args)
+    table = ds.load_color_table(args.table) if args.table else ColorTable.from_hsv()
+    with tempfile.TemporaryDirectory(prefix="kerberos-calib-") as tmp:
+        folder = args.dir
+        if args.sim:
+            from kerberos.sim.chessboard import fisheye_views
+
+            folder = folder or Path(tmp)
+            fisheye_views(cfg, folder, args.views, _progress("hall"))
+        elif folder is None:
+            raise UserError("calibrate fisheye: give DIR (positions.json and images) or --sim")
+        uv, xy, _, missed = read_views(folder, cfg.robot, cfg.field, table, _progress("images"))
+    models, scores = fit_both(uv, xy, cfg.robot, cfg.field)
+    scores["ball_not_found"] = missed
+    chosen = models[args.model]
+    ds.save_fisheye_calibration(args.out, type(chosen)(chosen.kind, chosen.polar, chosen.model,
+                                                        chosen.T_robot_cam, scores))
+    print(format_scores(scores, args.model))
+    _write_json(args.json, scores)
     return 0
 
 

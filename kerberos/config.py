@@ -51,6 +51,7 @@ class VisionConfig:
     stereo_calibration: str = ""  # `kerberos calibrate stereo` file; empty: the nominal rig of RobotConfig
     color_table: str = ""  # `kerberos calibrate colors` file; empty: the default HSV table
     ball_classifier: str = ""  # `kerberos calibrate ball` file; empty: the seed's best ball blob
+    fisheye_calibration: str = ""  # `kerberos calibrate fisheye` file (polar or opencv model); empty: the drawing's
 
     def __post_init__(self) -> None:
         if not 1.0 <= self.frame_rate_hz <= 1000.0:

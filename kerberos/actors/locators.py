@@ -12,7 +12,9 @@ from __future__ import annotations
 import dataclasses
 
 from kerberos.actors.base import Actor, Out, Refused
-from kerberos.io.datasets import load_ball_classifier, load_color_table, load_stereo_calibration
+from kerberos.io.datasets import (
+    load_ball_classifier, load_color_table, load_fisheye_calibration, load_stereo_calibration,
+)
 from kerberos.io.frames import FrameRing, FrameRingError, ring_name
 from kerberos.world.pairing import StereoPairer
 from kerberos.world.pan import PanTracker
@@ -120,9 +122,11 @@ class FisheyeLocator(Actor):
     async def start(self, ctx) -> None:
         c = self.cfg
         table = load_color_table(c.vision.color_table) if c.vision.color_table else ColorTable.from_hsv()
+        cal = c.vision.fisheye_calibration
         self.core = FisheyeBallLocator(c.robot, c.field, table,
                                        min_area_px=c.vision.fisheye_min_area_px,
-                                       min_roundness=c.vision.fisheye_min_roundness)
+                                       min_roundness=c.vision.fisheye_min_roundness,
+                                       calibration=load_fisheye_calibration(cal) if cal else None)
         self.reader = _RingReader(ctx.bus.robot)
 
     async def on_message(self, topic, msg, now_ns):

@@ -34,6 +34,7 @@ from kerberos.errors import UserError
 from kerberos.world.field import Color
 from kerberos.world.vision.calibration import StereoCalibration
 from kerberos.world.vision.candidates import BallClassifier
+from kerberos.world.vision.fisheye_calib import FisheyeCalibration
 from kerberos.world.vision.colors import ColorTable
 
 IMAGE_EXTENSIONS = (".jpg", ".jpeg", ".png", ".bmp")
@@ -173,6 +174,22 @@ def load_stereo_calibration(path: Path) -> StereoCalibration:
         return StereoCalibration.from_dict(json.loads(path.read_text()))
     except (OSError, ValueError, TypeError) as exc:
         raise DataError(f"stereo calibration {path}: {exc}") from None
+
+
+def save_fisheye_calibration(path: Path, calibration: FisheyeCalibration) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(calibration.to_dict(), indent=1) + "\n")
+
+
+def load_fisheye_calibration(path: Path) -> FisheyeCalibration:
+    path = Path(path)
+    if not path.is_file():
+        raise DataError(f"fisheye calibration {path}: no such file")
+    try:
+        return FisheyeCalibration.from_dict(json.loads(path.read_text()))
+    except (OSError, ValueError, TypeError) as exc:
+        raise DataError(f"fisheye calibration {path}: {exc}") from None
 
 
 def _npz(path: Path, what: str) -> dict[str, np.ndarray]:

@@ -171,3 +171,45 @@ def stereo_views(cfg, out_dir: Path, n_pairs: int = 24, progress=None, board: tu
     (out_dir / POSES_FILE).write_text(json.dumps({"board": list(board), "square_m": square_m, "views": records},
                                                  indent=1) + "\n")
     return records
+
+
+def fisheye_views(cfg, out_dir: Path, n_views: int = 120, progress=None) -> list[dict]:
+    """Balls at known places on the floor around the keeper, each taken by the hall's true fisheye.
+
+    Writes ``ballNN.png`` and ``positions.json`` (the marked spot, robot frame; the ball lies
+    within ``PLACEMENT_M`` of it) for ``kerberos calibrate fisheye``.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    body = TrueRobot.draw(cfg.robot, cfg.sim.robot_seed) if cfg.sim.tolerances else TrueRobot.exact(cfg.robot)
+    renderer = Renderer(cfg.field, cfg.robot, seed=cfg.sim.seed, noise_sigma=cfg.sim.noise_sigma, body=body)
+    start = base_pose(cfg.field, cfg.planner)
+    pose = (start.x_m, start.y_m, start.theta_rad)
+    rng = np.random.default_rng([cfg.sim.robot_seed, cfg.sim.seed, 32])
+    size = cfg.robot.fisheye_size_px
+    img = np.zeros((size, size, 3), np.uint8)
+    r = cfg.field.ball_radius_m
+    T_field_robot = g.field_from_robot(*pose)
+    half_x = cfg.robot.body_length_m / 2 + 2 * r
+    records = []
+    while len(records) < n_views:
+        if progress:
+            progress(len(records), n_views, "balls")
+        rng_m = math.exp(rng.uniform(math.log(half_x + 0.05), math.log(6.0)))
+        b = rng.uniform(-math.pi, math.pi)
+        known = np.array([rng_m * math.cos(b), rng_m * math.sin(b)])
+        true = known + rng.normal(0, PLACEMENT_M * 2.5, 2)  # a ball is harder to put on a spot than a board
+        fx, fy, _ = g.apply(T_field_robot, np.array([true[0], true[1], r]))
+        f = cfg.field
+        if abs(fx) > f.half_length_m - r or abs(fy) > f.half_width_m - r:
+            continue  # beyond the border
+        if not body.ball_wholly_inside("fisheye", pose, 0.0, (fx, fy, r), r):
+            continue
+        renderer.render_fisheye(Scene((fx, fy, r), (0.0, 0.0, 0.0), pose), img)
+        name = f"ball{len(records) + 1:03d}.png"
+        cv2.imwrite(str(out_dir / name), img)
+        records.append({"image": name, "x_m": float(known[0]), "y_m": float(known[1])})
+    if progress:
+        progress(n_views, n_views, "balls")
+    (out_dir / "positions.json").write_text(json.dumps({"views": records}, indent=1) + "\n")
+    return records

@@ -20,6 +20,7 @@ from kerberos.world.vision.blobs import Blob, best_ball_blob, find_blobs, red_im
 from kerberos.world.vision.calibration import StereoCalibration
 from kerberos.world.vision.candidates import BallClassifier, BallFinder
 from kerberos.world.vision.colors import ColorTable, mask_from_lut
+from kerberos.world.vision.fisheye_calib import FisheyeCalibration
 
 
 def not_seen(source: str, t_ns: int, seq: int, bearing_rad: float = 0.0, area_px: int = 0,
@@ -153,10 +154,15 @@ class FisheyeBallLocator:
 
     def __init__(self, robot: RobotConfig, field: FieldConfig, table: ColorTable, *,
                  min_area_px: int = 3, min_roundness: float = 40.0, sigma_px: float = 0.5,
-                 area_ratio: tuple[float, float] = (0.25, 8.0), body_margin_m: float = 0.0) -> None:
+                 area_ratio: tuple[float, float] = (0.25, 8.0), body_margin_m: float = 0.0,
+                 calibration: FisheyeCalibration | None = None) -> None:
         self.robot, self.field = robot, field
-        self.model = robot.fisheye_model()
-        self.T_robot_cam = robot.T_robot_fisheye()
+        # a calibrated OpenCV model and pose, or the drawing's; the seed's polar model
+        # replaces only the last step (pixel -> floor point), masks come from the model
+        opencv = calibration is not None and calibration.kind == "opencv"
+        self.model = calibration.model if opencv else robot.fisheye_model()
+        self.T_robot_cam = calibration.T_robot_cam if opencv else robot.T_robot_fisheye()
+        self.polar = calibration.polar if calibration is not None and calibration.kind == "polar" else None
         self.max_range_m = _max_range_m(field)
         self.min_area_px, self.min_roundness = min_area_px, min_roundness
         self.sigma_px, self.area_ratio = sigma_px, area_ratio
@@ -195,6 +201,8 @@ class FisheyeBallLocator:
         blob = self.ball_blob(img)
         if blob is None:
             return not_seen("fisheye", t_ns, seq)
+        if self.polar is not None:
+            return self._locate_polar(blob, t_ns, seq)
         fix = fe.fisheye_fix(self.model, self.T_robot_cam, blob.cx_px, blob.cy_px,
                              self.field.ball_radius_m, self.max_range_m)
         if fix is None:
@@ -206,5 +214,22 @@ class FisheyeBallLocator:
         sigma = self.sigma_px * float(self.metres_per_px[int(round(blob.cy_px)), int(round(blob.cx_px))])
         return BallObservation(source="fisheye", frame_seq=seq, t_ns=t_ns, seen=True, x_m=fix.x_m, y_m=fix.y_m,
                                z_m=self.field.ball_radius_m, distance_m=fix.range_m, bearing_rad=fix.bearing_rad,
+                               sigma_m=sigma if math.isfinite(sigma) else 0.0, blob_area_px=blob.area_px,
+                               disparity_px=0.0)
+
+    def _locate_polar(self, blob: Blob, t_ns: int, seq: int) -> BallObservation:
+        """Seed 4.4.2: bearing from the image centre, range from the measured curve."""
+        fix = self.polar.locate(blob.cx_px, blob.cy_px)
+        if fix is None:  # beyond the farthest measured ball: in the air, or too far to trust
+            bearing = self.polar.bearing_offset_rad + self.polar.handedness * math.atan2(
+                blob.cy_px - self.polar.cy_px, blob.cx_px - self.polar.cx_px)
+            return not_seen("fisheye", t_ns, seq, bearing_rad=math.remainder(bearing, 2 * math.pi),
+                            area_px=blob.area_px, miss="in_air")
+        x, y, rng = fix
+        if self._in_body(x, y):
+            return not_seen("fisheye", t_ns, seq, area_px=blob.area_px, miss="in_body")
+        sigma = self.sigma_px * float(self.metres_per_px[int(round(blob.cy_px)), int(round(blob.cx_px))])
+        return BallObservation(source="fisheye", frame_seq=seq, t_ns=t_ns, seen=True, x_m=x, y_m=y,
+                               z_m=self.field.ball_radius_m, distance_m=rng, bearing_rad=math.atan2(y, x),
                                sigma_m=sigma if math.isfinite(sigma) else 0.0, blob_area_px=blob.area_px,
                                disparity_px=0.0)
