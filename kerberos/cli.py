@@ -225,6 +225,12 @@ def _bench_parser(sub) -> None:
     v.add_argument("--classifier", type=Path, help="--real: ball classifier (kerberos calibrate ball)")
     v.add_argument("--json", type=Path, help="write the figures as JSON")
     v.add_argument("--png", type=Path, help="--real: draw the detections of a few images into a PNG")
+    v.add_argument("--sim", action="store_true",
+                   help="the stack's locators (configured by --config) on the hall's true robot, against truth")
+    v.add_argument("--config", type=Path, help="--sim: TOML config (vision.* calibration files, sim.*)")
+    v.add_argument("--positions", type=_positive_int, default=150, help="--sim: static ball positions per camera")
+    v.add_argument("--error-png", type=Path, help="--sim: error against distance as PNG")
+    v.add_argument("--no-speed", action="store_true", help="leave out the per-frame timing rows")
     lat = what.add_parser("latency", help="capture-to-serial-write of the daemon's commands, one process and one each")
     lat.add_argument("--shots", type=_positive_int, default=6, help="shots of each realtime match")
     lat.add_argument("--config", type=Path, help="TOML config of the matches")
@@ -305,11 +311,21 @@ def _bench_vision(args) -> int:
         if args.png and r["drawn"]:
             ds.write_png(args.png, real.mosaic(r["drawn"]))
         print()
-    print(pipeline.format_table(pipeline.run(n_frames=args.frames, parts=("vision",))))
-    print()
-    speed = pipeline.speed_summary(pipeline.speed(args.frames, table, classifier))
-    print(pipeline.format_speed(speed))
-    out["speed_640x480"] = speed
+    if args.sim:
+        from kerberos.bench import vision_sim
+
+        r = vision_sim.run(_load_config(args, {}), args.positions, max(1, args.positions // 4), _progress("frames"))
+        print(vision_sim.format_result(r))
+        if args.error_png:
+            vision_sim.draw(r, args.error_png)
+        out.update({k: v for k, v in r.items() if k != "_points"})
+        print()
+    if not args.no_speed:
+        print(pipeline.format_table(pipeline.run(n_frames=args.frames, parts=("vision",))))
+        print()
+        speed = pipeline.speed_summary(pipeline.speed(args.frames, table, classifier))
+        print(pipeline.format_speed(speed))
+        out["speed_640x480"] = speed
     _write_json(args.json, out)
     return 0
 

@@ -195,7 +195,7 @@ def fisheye_views(cfg, out_dir: Path, n_views: int = 120, progress=None) -> list
     while len(records) < n_views:
         if progress:
             progress(len(records), n_views, "balls")
-        rng_m = math.exp(rng.uniform(math.log(half_x + 0.05), math.log(6.0)))
+        rng_m = math.exp(rng.uniform(math.log(half_x + 0.05), math.log(8.0)))
         b = rng.uniform(-math.pi, math.pi)
         known = np.array([rng_m * math.cos(b), rng_m * math.sin(b)])
         true = known + rng.normal(0, PLACEMENT_M * 2.5, 2)  # a ball is harder to put on a spot than a board
