@@ -347,6 +347,10 @@ def _calibrate_parser(sub) -> None:
     src.add_argument("--yolo", type=Path, metavar="DIR", help="images with YOLO boxes; class 0 is the ball")
     src.add_argument("--boxes", type=Path, metavar="JSON", help='rectangles {"image": [{"color", "box"}]}')
     src.add_argument("--masks", type=Path, nargs=2, metavar=("IMAGES", "MASKS"), help="label images NAME.png")
+    src.add_argument("--sim", action="store_true", help="the hall's own frames under its light (sim.seed)")
+    co.add_argument("--config", type=Path, help="--sim: TOML config of the hall")
+    co.add_argument("--seed", type=int, help="--sim: the hall's seed (its light)")
+    co.add_argument("--frames", type=_positive_int, default=24, help="--sim: frames to calibrate from")
     co.add_argument("--test", type=Path, metavar="DIR",
                     help="held-back YOLO images (default: every fourth labelled image is held back)")
     co.add_argument("--method", choices=("rgb-set", "hsv"), default="rgb-set", help="the table written to --out")
@@ -401,8 +405,10 @@ def _calibrate(args) -> int:
     if args.what == "fisheye":
         return _calibrate_fisheye(args)
     elif args.what == "colors":
-        from kerberos.calib.colors import run_colors
+        from kerberos.calib.colors import run_colors, run_colors_sim
 
+        if args.sim:
+            return run_colors_sim(args, _sim_calib_config(args), _progress("hall"), _write_json)
         return run_colors(args, _progress("images"), _write_json)
     else:
         from kerberos.calib.ball import run_ball

@@ -133,3 +133,44 @@ def chart(result: dict) -> np.ndarray:
     groups = [f"x{s:g}" for s in LIGHT_SCALES]
     series = {f"{name} {c}": [acc[name][g][c] for g in groups] for name in acc for c in classes}
     return bar_chart("colour tables under a 30% light change (held-back pixels right)", groups, series)
+
+
+def _sim_samples(frames, rng: np.random.Generator) -> sm.Samples:
+    """Ball pixels (the mask shrunk by a pixel: no mixed edge) and background pixels (outside it, grown)."""
+    import cv2
+
+    s = sm.Samples()
+    for img, mask in frames:
+        m = mask.astype(np.uint8)
+        ball = cv2.erode(m, np.ones((3, 3), np.uint8)) > 0
+        s.add(sm.BALL_COLOR, img[ball if ball.any() else mask])
+        outside = np.flatnonzero(cv2.dilate(m, np.ones((5, 5), np.uint8)).ravel() == 0)
+        pick = rng.choice(outside, min(len(outside), sm.BACKGROUND_PER_IMAGE), replace=False)
+        s.background.append(img.reshape(-1, 3)[pick])
+    return s
+
+
+def run_colors_sim(args, cfg, progress, write_json) -> int:
+    """``calibrate colors --sim``: calibrate on the hall's own frames under its light; score the tables on
+    other frames under that light and under the hall's lamps at x0.7 and x1.3 (a 30 % light change)."""
+    from kerberos.sim.chessboard import labelled_frames
+
+    rng = np.random.default_rng(cfg.sim.seed)
+    train = _sim_samples(labelled_frames(cfg, args.frames, 1.0, 0, progress), rng)
+    tables = build_tables(train, args.background_weight)
+    classes = list(train.pixels())
+    acc = {name: {} for name in tables}
+    for scale in LIGHT_SCALES:
+        test = _sim_samples(labelled_frames(cfg, max(4, args.frames // 2), scale, 1, progress), rng)
+        for name, t in tables.items():
+            acc[name][f"x{scale:g}"] = accuracy(t, test, classes)
+    result = {"method_written": args.method, "background_weight": args.background_weight, "source": "sim",
+              "seed": cfg.sim.seed, "light": cfg.sim.light, "calibration_images": args.frames,
+              "held_back_images": max(4, args.frames // 2),
+              "calibration_pixels": {class_name(c): len(p) for c, p in train.pixels().items()}, "accuracy": acc}
+    ds.save_color_table(args.out, tables[args.method], args.method)
+    print(format_table(result) + "\n  (the held-back frames are rendered under the hall's lamps at x0.7, x1, x1.3)")
+    write_json(args.json, result)
+    if args.png:
+        ds.write_png(args.png, chart(result))
+    return 0

@@ -213,3 +213,48 @@ def fisheye_views(cfg, out_dir: Path, n_views: int = 120, progress=None) -> list
         progress(n_views, n_views, "balls")
     (out_dir / "positions.json").write_text(json.dumps({"views": records}, indent=1) + "\n")
     return records
+
+
+def labelled_frames(cfg, n: int, light_scale: float = 1.0, stream: int = 0, progress=None):
+    """``n`` left-camera frames of the hall (its own light, scaled by ``light_scale``) with the ball
+    somewhere in view and opponents about, each with its ball mask: the pixels a noise-free render
+    with the ball differs in from one without (what a team labels by hand on arrival)."""
+    from kerberos.sim.light import Light
+    from kerberos.sim.scene import RobotBox
+    from kerberos.world.field import Color
+
+    body = TrueRobot.draw(cfg.robot, cfg.sim.robot_seed) if cfg.sim.tolerances else TrueRobot.exact(cfg.robot)
+    light = (Light.draw(cfg.sim.seed) if cfg.sim.light else Light()).scaled(light_scale)
+    noisy = Renderer(cfg.field, cfg.robot, seed=cfg.sim.seed + 1000 * stream, noise_sigma=cfg.sim.noise_sigma,
+                     body=body, light=light)
+    clean = Renderer(cfg.field, cfg.robot, seed=cfg.sim.seed, noise_sigma=0.0, body=body, light=light)
+    start = base_pose(cfg.field, cfg.planner)
+    pose = (start.x_m, start.y_m, start.theta_rad)
+    T = g.field_from_robot(*pose)
+    head = cfg.robot.T_robot_head(0.0)[:3, 3]
+    rng = np.random.default_rng([cfg.sim.seed, 61, stream])
+    r = cfg.field.ball_radius_m
+    shape = (cfg.robot.stereo_height_px, cfg.robot.stereo_width_px, 3)
+    a, b, img = np.zeros(shape, np.uint8), np.zeros(shape, np.uint8), np.zeros(shape, np.uint8)
+    out = []
+    while len(out) < n:
+        if progress:
+            progress(len(out), n, "frames")
+        pan = cfg.robot.pan_home_rad + rng.uniform(-0.6, 0.6)
+        d, bearing = rng.uniform(0.6, 6.0), pan + rng.uniform(-0.4, 0.4)
+        x, y, _ = g.apply(T, np.array([head[0] + d * math.cos(bearing), head[1] + d * math.sin(bearing), r]))
+        if abs(x) > cfg.field.half_length_m - r or abs(y) > cfg.field.half_width_m - r:
+            continue
+        robots = tuple(RobotBox(float(x + rng.uniform(-2, 2)), float(y + rng.uniform(-2, 2)),
+                                float(rng.uniform(-math.pi, math.pi)), marker=Color.MAGENTA) for _ in range(2))
+        with_ball = Scene((x, y, r), (0.0, 0.0, 0.0), pose, robots)
+        clean.render_stereo("left", with_ball, pan, 0.0, a)
+        clean.render_stereo("left", Scene((0.0, 0.0, -5.0), (0.0, 0.0, 0.0), pose, robots), pan, 0.0, b)
+        mask = (np.abs(a.astype(np.int16) - b.astype(np.int16)).max(axis=2) > 8)
+        if mask.sum() < 12:
+            continue  # hidden behind a robot
+        noisy.render_stereo("left", with_ball, pan, 0.0, img)
+        out.append((img.copy(), mask))
+    if progress:
+        progress(n, n, "frames")
+    return out

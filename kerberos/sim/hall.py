@@ -27,6 +27,7 @@ from kerberos.io.bus import Bus, free_tcp_endpoint
 from kerberos.io.frames import FrameRing, cleanup_stale, ring_name
 from kerberos.sim.boards import BoardThread, KickerBoard, PanBoard, WheelBoard, open_pty_pair
 from kerberos.sim.keeper import SimKeeper
+from kerberos.sim.light import Light
 from kerberos.sim.render import Renderer
 from kerberos.sim.scene import RobotBox
 from kerberos.sim.tolerances import TrueRobot
@@ -62,7 +63,9 @@ class Hall:
                              float(self.rng.uniform(-np.pi, np.pi)), marker=Color.MAGENTA)
                     for _ in range(c.sim.opponents))
         self.world = SimWorld(c.field, self.body.robot, self.keeper, self.t0_ns, int(c.sim.physics_dt_ms * 1e6), opp)
-        self.renderer = Renderer(c.field, c.robot, seed=c.sim.seed, noise_sigma=c.sim.noise_sigma, body=self.body)
+        self.light = Light.draw(c.sim.seed) if c.sim.light else None  # the venue's light, per match
+        self.renderer = Renderer(c.field, c.robot, seed=c.sim.seed, noise_sigma=c.sim.noise_sigma, body=self.body,
+                                 light=self.light)
         self.endpoint = c.bus.listen[0] if c.bus.listen else free_tcp_endpoint()
         self.bus = Bus(dataclasses.replace(c.bus, listen=(self.endpoint, *c.bus.listen[1:]), mode="router"))
         self.sensors: dict[str, FrameRing] = {}

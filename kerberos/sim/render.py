@@ -20,6 +20,7 @@ import numpy as np
 
 from kerberos.sim import raycast as rc
 from kerberos.sim.field_cast import FieldCaster
+from kerberos.sim.light import Light, LightPainter
 from kerberos.sim.scene import LIGHT_DIR, MARKER_BAND, RobotBox, Scene, lambert
 from kerberos.sim.tolerances import TrueRobot
 from kerberos.world import geometry as g
@@ -124,8 +125,10 @@ class Renderer:
     """
 
     def __init__(self, field: FieldConfig, robot: RobotConfig, seed: int, noise_sigma: float = 6.0,
-                 exposure_s: float = 0.01, body: TrueRobot | None = None):
+                 exposure_s: float = 0.01, body: TrueRobot | None = None, light: Light | None = None):
         self.field, self.robot, self.exposure_s = field, robot, exposure_s
+        self.light = light
+        self._light = LightPainter(light) if light is not None else None  # None: the reference light
         self.body = body if body is not None else TrueRobot.exact(robot)
         self._rig = self.body.stereo_rig()
         self._views = {"left": _View(self._rig.left), "right": _View(self._rig.right),
@@ -183,6 +186,8 @@ class Renderer:
         for box in scene.robots:
             self._draw_robot(view, o, d, T_cam_field, box)
         self._draw_ball(view, o, d, T_cam_field, scene)
+        if self._light is not None:
+            self._light.apply(view.col8, o, d, view.depth)
         if view.all_active:
             packed = view.col.reshape(view.height, view.width)
         else:
