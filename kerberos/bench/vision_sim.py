@@ -22,6 +22,7 @@ import numpy as np
 
 from kerberos.io import datasets as ds
 from kerberos.sim.keeper import SimKeeper
+from kerberos.sim.light import Light
 from kerberos.sim.render import Renderer
 from kerberos.sim.scene import Scene
 from kerberos.sim.tolerances import TrueRobot
@@ -38,7 +39,9 @@ class _Bench:
     def __init__(self, cfg) -> None:
         self.cfg, c, v = cfg, cfg, cfg.vision
         self.body = TrueRobot.draw(c.robot, c.sim.robot_seed) if c.sim.tolerances else TrueRobot.exact(c.robot)
-        self.renderer = Renderer(c.field, c.robot, seed=c.sim.seed, noise_sigma=c.sim.noise_sigma, body=self.body)
+        light = Light.draw(c.sim.seed) if c.sim.light else None  # the hall of the match of this seed
+        self.renderer = Renderer(c.field, c.robot, seed=c.sim.seed, noise_sigma=c.sim.noise_sigma, body=self.body,
+                                 light=light)
         start = base_pose(c.field, c.planner)
         self.pose = (start.x_m, start.y_m, start.theta_rad)
         self.keeper = SimKeeper(c.robot, c.field, self.pose, 0, body=self.body)

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from kerberos.io import datasets as ds
+from kerberos.world import geometry as g
 from kerberos.world.field import FieldConfig
 from kerberos.world.robot import RobotConfig
 from kerberos.world.vision import fisheye as fe
@@ -76,15 +77,31 @@ def _errors(est: list, xy: np.ndarray) -> dict:
     return out
 
 
+OUTLIER_PX = 30.0  # a blob this far from where the drawing puts the ball is something else
+REFIT_FACTOR = 4.0  # after a first fit, views with a residual this many times the median are dropped
+
+
 def fit_both(uv: np.ndarray, xy: np.ndarray, robot: RobotConfig, field: FieldConfig) -> tuple[dict, dict]:
-    """Fit both models on all but every fourth view; (models, held-back scores)."""
+    """Fit both models on all but every fourth view; (models, held-back scores).
+
+    A view whose blob is not the ball (a lamp-lit patch of the wall, say) would pull a
+    least-squares fit far off: views more than ``OUTLIER_PX`` from where the drawing puts
+    the ball are dropped, and after a first OpenCV fit those with a residual over
+    ``REFIT_FACTOR`` times the median (the fit is repeated without them).
+    """
     held = np.arange(len(uv)) % HOLD_BACK_EVERY == HOLD_BACK_EVERY - 1
     train = ~held
     nominal = robot.fisheye_model()
     centre = ((nominal.width_px - 1) / 2.0, (nominal.height_px - 1) / 2.0)
-    polar = PolarModel.fit(uv[train], xy[train], centre)
     pts = np.column_stack([xy, np.full(len(xy), field.ball_radius_m)])
-    model, T, rms = fit_opencv(uv[train], pts[train], nominal, robot.T_robot_fisheye())
+    drawn = nominal.project(g.apply(g.invert(robot.T_robot_fisheye()), pts))
+    sane = np.linalg.norm(drawn - uv, axis=1) < OUTLIER_PX
+    fit = train & sane
+    model, T, _ = fit_opencv(uv[fit], pts[fit], nominal, robot.T_robot_fisheye())
+    res = np.linalg.norm(model.project(g.apply(g.invert(T), pts)) - uv, axis=1)
+    fit &= res <= REFIT_FACTOR * max(np.median(res[fit]), 0.25)
+    model, T, rms = fit_opencv(uv[fit], pts[fit], nominal, robot.T_robot_fisheye())
+    polar = PolarModel.fit(uv[fit], xy[fit], centre)
     max_range = math.hypot(field.length_m + field.goal_depth_m, field.width_m)
 
     def opencv_locate(u, v):
@@ -102,7 +119,8 @@ def fit_both(uv: np.ndarray, xy: np.ndarray, robot: RobotConfig, field: FieldCon
     scores = {name: _errors([fn(u, v) for u, v in uv[held]], xy[held])
               for name, fn in (("polar", polar_locate), ("opencv", opencv_locate), ("drawing", drawing_locate))}
     scores["opencv"]["rms_px"] = round(rms, 4)
-    scores["train_views"], scores["held_back_views"] = int(train.sum()), int(held.sum())
+    scores["train_views"], scores["held_back_views"] = int(fit.sum()), int(held.sum())
+    scores["dropped_views"] = int((train & ~fit).sum())
     return {"polar": FisheyeCalibration("polar", polar=polar),
             "opencv": FisheyeCalibration("opencv", model=model, T_robot_cam=T)}, scores
 
@@ -111,7 +129,8 @@ def format_scores(s: dict, written: str) -> str:
     def f(x, pct=False):
         return "-" if x is None else (f"{100 * x:.1f}%" if pct else f"{x:.2f}")
 
-    lines = [f"fisheye calibration: {s['train_views']} views fit, {s['held_back_views']} held back; "
+    lines = [f"fisheye calibration: {s['train_views']} views fit ({s['dropped_views']} dropped as outliers), "
+             f"{s['held_back_views']} held back; "
              f"written: {written}", f"{'model':<10}{'bearing p50/p95 deg':>22}{'range p50/p95':>18}{'no fix':>8}"]
     for name in ("drawing", "polar", "opencv"):
         e = s[name]

@@ -97,6 +97,12 @@ class Chessboard:
         return np.where(black, BLACK, WHITE), inside
 
 
+def _hall_light(cfg):
+    from kerberos.sim.light import Light
+
+    return Light.draw(cfg.sim.seed) if cfg.sim.light else None
+
+
 def _placement(rng: np.random.Generator) -> np.ndarray:
     """The small error of putting a board on its marked place."""
     r = g.rot_z(rng.normal(0, PLACEMENT_RAD)) @ g.rot_y(rng.normal(0, PLACEMENT_RAD)) @ g.rot_x(rng.normal(0, PLACEMENT_RAD))
@@ -133,7 +139,8 @@ def stereo_views(cfg, out_dir: Path, n_pairs: int = 24, progress=None, board: tu
     out_dir.mkdir(parents=True, exist_ok=True)
     body = TrueRobot.draw(cfg.robot, cfg.sim.robot_seed) if cfg.sim.tolerances else TrueRobot.exact(cfg.robot)
     robot = cfg.robot  # the drawing: what the team knows
-    renderer = Renderer(cfg.field, robot, seed=cfg.sim.seed, noise_sigma=cfg.sim.noise_sigma, body=body)
+    renderer = Renderer(cfg.field, robot, seed=cfg.sim.seed, noise_sigma=cfg.sim.noise_sigma, body=body,
+                        light=_hall_light(cfg))
     start = base_pose(cfg.field, cfg.planner)
     pose = (start.x_m, start.y_m, start.theta_rad)
     keeper = SimKeeper(robot, cfg.field, pose, 0, body=body)
@@ -182,7 +189,8 @@ def fisheye_views(cfg, out_dir: Path, n_views: int = 120, progress=None) -> list
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     body = TrueRobot.draw(cfg.robot, cfg.sim.robot_seed) if cfg.sim.tolerances else TrueRobot.exact(cfg.robot)
-    renderer = Renderer(cfg.field, cfg.robot, seed=cfg.sim.seed, noise_sigma=cfg.sim.noise_sigma, body=body)
+    renderer = Renderer(cfg.field, cfg.robot, seed=cfg.sim.seed, noise_sigma=cfg.sim.noise_sigma, body=body,
+                        light=_hall_light(cfg))
     start = base_pose(cfg.field, cfg.planner)
     pose = (start.x_m, start.y_m, start.theta_rad)
     rng = np.random.default_rng([cfg.sim.robot_seed, cfg.sim.seed, 32])

@@ -15,8 +15,8 @@ is the simulator's own model of what moves, in three parts:
 - **backlash**: between rotor and head a dead band of ``backlash_steps``; the head is
   pushed by whichever side of the band the rotor is on.
 
-A homing run (``home``) drives until the head's switch, where the count is zeroed: lost
-steps are gone after it.
+A homing run (``home``) drives gently (``HOMING_SPEED``) until the head's switch, where the
+count is zeroed: lost steps are gone after it.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ TICK_S = 0.001  # the firmware's control loop
 SLIP_LAG_STEPS = 2.0  # half-steps of lag at which a half-stepped motor loses sync
 SLIP_STEPS = 4  # one electrical cycle of half-steps
 PULL_OUT_DROP = 0.3  # share of the torque lost at top speed
+HOMING_SPEED = 0.25  # a homing run goes to the switch gently: this share of top speed and acceleration
 FOLLOW_S = 0.004  # time constant of the rotor's lag behind the field
 
 
@@ -55,7 +56,7 @@ class StepperHead:
 
     def home(self, top_sps: float) -> None:
         """Run to the home switch (the rotor at true zero), then count from zero there."""
-        self.target, self.top_sps, self.homing = self.lost, min(self.max_speed_sps, top_sps), True
+        self.target, self.top_sps, self.homing = self.lost, min(self.max_speed_sps * HOMING_SPEED, top_sps), True
 
     def advance(self, dt_s: float) -> None:
         """Move everything on by ``dt_s`` seconds, in firmware ticks."""
@@ -76,7 +77,7 @@ class StepperHead:
     def _firmware(self) -> None:
         """Choose the pulse rate for this tick and emit the whole pulses due."""
         togo = self.target - self.count - self._frac
-        a, v = self.accel_sps2, self.rate_sps
+        a, v = self.accel_sps2 * (HOMING_SPEED if self.homing else 1.0), self.rate_sps
         if abs(togo) < 0.5 and abs(v) <= a * TICK_S:
             self.rate_sps, self._frac = 0.0, 0.0
             return
