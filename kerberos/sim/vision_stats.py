@@ -12,6 +12,7 @@ fisheye: on the floor, of the robot centre). Per camera:
   for the fisheye also the bearing error (degrees).
 
 Fixes of ineligible frames (the ball cut by the border, farther than 8 m) are counted apart.
+Fixes nearer than 0.5 m count for the detection rate; the error figures cover 0.5-8 m.
 """
 
 from __future__ import annotations
@@ -57,8 +58,9 @@ class CameraStats:
         kind = np.array([f[1] for f in self.fixes]) if n_fix else np.zeros(0, str)
         rel = np.array([f[2] for f in self.fixes]) if n_fix else np.zeros(0)
         bear = np.array([f[3] for f in self.fixes]) if n_fix else np.zeros(0)
+        banded = (d >= BANDS_M[0][0]) & (d < BANDS_M[-1][1])  # the error figures cover 0.5-8 m
         for m in ("static", "moving", "fast"):
-            sel = kind == m
+            sel = (kind == m) & banded
             block = {"n": int(sel.sum()), **_pcts(rel[sel], "error_rel")}
             for lo, hi in BANDS_M:
                 band = sel & (d >= lo) & (d < hi)
@@ -66,9 +68,9 @@ class CameraStats:
             if np.isfinite(bear[sel]).any():
                 block.update(_pcts(bear[sel], "bearing_err_deg"))
             out[m] = block
-        if np.isfinite(bear).any():
-            out.update(_pcts(bear, "bearing_err_deg"))
-        out.update(_pcts(rel, "error_rel"))
+        if np.isfinite(bear[banded]).any():
+            out.update(_pcts(bear[banded], "bearing_err_deg"))
+        out.update(_pcts(rel[banded], "error_rel"))
         return out
 
     def points(self) -> list[tuple[float, str, float]]:
