@@ -427,7 +427,7 @@ def _calibrate_stereo(args) -> int:
     square, poses, folder = args.square, args.poses, args.dir
     with tempfile.TemporaryDirectory(prefix="kerberos-calib-") as tmp:
         if args.sim:
-            from kerberos.sim.chessboard import POSES_FILE, stereo_views
+            from kerberos.sim.calib_views import POSES_FILE, stereo_views
 
             cfg = _sim_calib_config(args)
             folder = folder or Path(tmp)
@@ -459,7 +459,7 @@ def _calibrate_fisheye(args) -> int:
     with tempfile.TemporaryDirectory(prefix="kerberos-calib-") as tmp:
         folder = args.dir
         if args.sim:
-            from kerberos.sim.chessboard import fisheye_views
+            from kerberos.sim.calib_views import fisheye_views
 
             folder = folder or Path(tmp)
             fisheye_views(cfg, folder, args.views, _progress("hall"))

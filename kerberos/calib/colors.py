@@ -153,7 +153,7 @@ def _sim_samples(frames, rng: np.random.Generator) -> sm.Samples:
 def run_colors_sim(args, cfg, progress, write_json) -> int:
     """``calibrate colors --sim``: calibrate on the hall's own frames under its light; score the tables on
     other frames under that light and under the hall's lamps at x0.7 and x1.3 (a 30 % light change)."""
-    from kerberos.sim.chessboard import labelled_frames
+    from kerberos.sim.calib_views import labelled_frames
 
     rng = np.random.default_rng(cfg.sim.seed)
     train = _sim_samples(labelled_frames(cfg, args.frames, 1.0, 0, progress), rng)

@@ -30,10 +30,15 @@ def play(overrides, scenario=SCENARIO):
 
 
 def test_short_match_with_one_process_per_actor_saves_and_localises():
-    s = play({"launch.processes": True})
+    # a robot built to its drawing: the stack, uncalibrated, knows it exactly (the robot as
+    # built and its calibration are tested in tests/calib/test_sim_calib.py)
+    s = play({"launch.processes": True, "sim.tolerances": False, "sim.light": False})
     assert s["processes"] is True and s["shots"] == 3 and s["lockstep_timeouts"] == 0
     assert s["saves"] >= 1
     assert s["stereo"]["n"] > 10 and s["stereo"]["relative"]["p95"] <= 0.10
+    v = s["vision"]["stereo"]  # every eligible frame counted, misses included
+    assert v["eligible_frames"] == v["fixes"] + sum(v["misses"].values()) > 10 and v["detection_rate"] > 0.5
+    assert s["robot_build"]["tolerances"] is False
     assert s["fisheye"]["n"] > 10 and s["fisheye"]["relative"]["p50"] <= 0.05
     for cam in ("left", "right", "fisheye"):
         assert s["frames"][cam]["processed"] > 50

@@ -1,4 +1,11 @@
-"""A chessboard held in front of the simulated head, for ``kerberos calibrate stereo --sim``.
+"""What a team does on arrival at a venue, in the hall: the views the ``--sim`` calibrations use.
+
+- ``stereo_views``: a chessboard held at marked places in front of the head (``calibrate stereo``);
+- ``fisheye_views``: balls on marked spots around the keeper (``calibrate fisheye``);
+- ``labelled_frames``: frames of the hall under its light with the ball's pixels labelled
+  (``calibrate colors``).
+
+The chessboard, for ``kerberos calibrate stereo --sim``:
 
 The board is drawn through each camera's true model (``Renderer.render_stereo``'s overlay):
 every pixel's rays (3 x 3 per pixel, for the anti-aliasing a real lens and sensor give) are
