@@ -265,6 +265,12 @@ def _bench_parser(sub) -> None:
     v.add_argument("--classifier", type=Path, help="--real: ball classifier (kerberos calibrate ball)")
     v.add_argument("--json", type=Path, help="write the figures as JSON")
     v.add_argument("--png", type=Path, help="--real: draw the detections of a few images into a PNG")
+    v.add_argument("--sim", action="store_true",
+                   help="the stack's locators (configured by --config) on the hall's true robot, against truth")
+    v.add_argument("--config", type=Path, help="--sim: TOML config (vision.* calibration files, sim.*)")
+    v.add_argument("--positions", type=_positive_int, default=150, help="--sim: static ball positions per camera")
+    v.add_argument("--error-png", type=Path, help="--sim: error against distance as PNG")
+    v.add_argument("--no-speed", action="store_true", help="leave out the per-frame timing rows")
     lat = what.add_parser("latency", help="capture-to-serial-write of the daemon's commands, one process and one each")
     lat.add_argument("--shots", type=_positive_int, default=6, help="shots of each realtime match")
     lat.add_argument("--config", type=Path, help="TOML config of the matches")
@@ -345,11 +351,21 @@ def _bench_vision(args) -> int:
         if args.png and r["drawn"]:
             ds.write_png(args.png, real.mosaic(r["drawn"]))
         print()
-    print(pipeline.format_table(pipeline.run(n_frames=args.frames, parts=("vision",))))
-    print()
-    speed = pipeline.speed_summary(pipeline.speed(args.frames, table, classifier))
-    print(pipeline.format_speed(speed))
-    out["speed_640x480"] = speed
+    if args.sim:
+        from kerberos.bench import vision_sim
+
+        r = vision_sim.run(_load_config(args, {}), args.positions, max(1, args.positions // 4), _progress("frames"))
+        print(vision_sim.format_result(r))
+        if args.error_png:
+            vision_sim.draw(r, args.error_png)
+        out.update({k: v for k, v in r.items() if k != "_points"})
+        print()
+    if not args.no_speed:
+        print(pipeline.format_table(pipeline.run(n_frames=args.frames, parts=("vision",))))
+        print()
+        speed = pipeline.speed_summary(pipeline.speed(args.frames, table, classifier))
+        print(pipeline.format_speed(speed))
+        out["speed_640x480"] = speed
     _write_json(args.json, out)
     return 0
 
@@ -358,16 +374,23 @@ def _calibrate_parser(sub) -> None:
     c = sub.add_parser("calibrate", help="calibrate the stereo rig, colour tables and the ball classifier")
     what = c.add_subparsers(dest="what", required=True, parser_class=_Parser)
     st = what.add_parser("stereo", help="stereo rig from chessboard pairs leftNN/rightNN")
-    st.add_argument("dir", type=Path)
+    st.add_argument("dir", type=Path, nargs="?", help="the pairs (with --sim: where the hall's pairs are written)")
     st.add_argument("--board", default="9x6", help="inner corners COLSxROWS (default 9x6)")
-    st.add_argument("--square", type=float, required=True, help="side of a square; lengths come out in its unit")
+    st.add_argument("--square", type=float, help="side of a square; lengths come out in its unit (--sim: 0.06 m)")
+    st.add_argument("--poses", type=Path, help="JSON of known board places: also measure the head's pose (metres)")
     st.add_argument("--out", type=Path, required=True, help="calibration file (JSON) for vision.stereo_calibration")
     st.add_argument("--json", type=Path, help="write the summary (rms, baseline, pairs) as JSON")
+    _sim_calib_flags(st)
+    st.add_argument("--pairs", type=_positive_int, default=24, help="--sim: chessboard pairs to take")
     co = what.add_parser("colors", help="colour tables (RGB-set and HSV) from labelled images")
     src = co.add_mutually_exclusive_group(required=True)
     src.add_argument("--yolo", type=Path, metavar="DIR", help="images with YOLO boxes; class 0 is the ball")
     src.add_argument("--boxes", type=Path, metavar="JSON", help='rectangles {"image": [{"color", "box"}]}')
     src.add_argument("--masks", type=Path, nargs=2, metavar=("IMAGES", "MASKS"), help="label images NAME.png")
+    src.add_argument("--sim", action="store_true", help="the hall's own frames under its light (sim.seed)")
+    co.add_argument("--config", type=Path, help="--sim: TOML config of the hall")
+    co.add_argument("--seed", type=int, help="--sim: the hall's seed (its light)")
+    co.add_argument("--frames", type=_positive_int, default=24, help="--sim: frames to calibrate from")
     co.add_argument("--test", type=Path, metavar="DIR",
                     help="held-back YOLO images (default: every fourth labelled image is held back)")
     co.add_argument("--method", choices=("rgb-set", "hsv"), default="rgb-set", help="the table written to --out")
@@ -376,11 +399,29 @@ def _calibrate_parser(sub) -> None:
     co.add_argument("--out", type=Path, required=True, help="colour table (.npz) for vision.color_table")
     co.add_argument("--json", type=Path, help="write the accuracies as JSON")
     co.add_argument("--png", type=Path, help="accuracy chart under light changes")
+    fe = what.add_parser("fisheye", help="fisheye model (seed's polar or OpenCV's) from balls at known places")
+    fe.add_argument("dir", type=Path, nargs="?", help="positions.json and its images (with --sim: written here)")
+    fe.add_argument("--model", choices=("polar", "opencv"), default="opencv", help="the model written to --out")
+    fe.add_argument("--table", type=Path, help="colour table (default: the HSV table)")
+    fe.add_argument("--out", type=Path, required=True, help="calibration file (JSON) for vision.fisheye_calibration")
+    fe.add_argument("--json", type=Path, help="write both models' held-back errors as JSON")
+    _sim_calib_flags(fe)
+    fe.add_argument("--views", type=_positive_int, default=120, help="--sim: balls to place")
     ba = what.add_parser("ball", help="ball classifier of the colour candidates, from YOLO-labelled images")
     ba.add_argument("--yolo", type=Path, required=True, metavar="DIR")
     ba.add_argument("--table", type=Path, required=True, help="colour table (kerberos calibrate colors)")
     ba.add_argument("--out", type=Path, required=True, help="classifier (.npz) for vision.ball_classifier")
     ba.add_argument("--json", type=Path, help="write the training figures as JSON")
+
+
+def _sim_calib_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--sim", action="store_true", help="calibrate the simulated hall's robot from its own images")
+    p.add_argument("--config", type=Path, help="--sim: TOML config of the hall (sim.robot_seed, sim.seed, ...)")
+    p.add_argument("--seed", type=int, help="--sim: the hall's seed (sim.seed)")
+
+
+def _sim_calib_config(args):
+    return _load_config(args, {"sim.seed": args.seed} if args.seed is not None else {})
 
 
 def _progress(what: str):
@@ -400,21 +441,78 @@ def _write_json(path: Path | None, data: dict) -> None:
 
 def _calibrate(args) -> int:
     if args.what == "stereo":
-        from kerberos.calib.stereo import calibrate, format_summary, parse_board
-        from kerberos.io.datasets import save_stereo_calibration
-
-        cal, summary = calibrate(args.dir, parse_board(args.board), args.square, _progress("corners"))
-        save_stereo_calibration(args.out, cal, {"pairs_used": summary["pairs_used"]})
-        print(format_summary(summary))
-        _write_json(args.json, summary)
+        return _calibrate_stereo(args)
+    if args.what == "fisheye":
+        return _calibrate_fisheye(args)
     elif args.what == "colors":
-        from kerberos.calib.colors import run_colors
+        from kerberos.calib.colors import run_colors, run_colors_sim
 
+        if args.sim:
+            return run_colors_sim(args, _sim_calib_config(args), _progress("hall"), _write_json)
         return run_colors(args, _progress("images"), _write_json)
     else:
         from kerberos.calib.ball import run_ball
 
         return run_ball(args, _progress("images"), _write_json)
+    return 0
+
+
+def _calibrate_stereo(args) -> int:
+    import tempfile
+
+    from kerberos.calib.stereo import calibrate, calibrate_head, format_summary, parse_board
+    from kerberos.io.datasets import save_stereo_calibration
+
+    board = parse_board(args.board)
+    square, poses, folder = args.square, args.poses, args.dir
+    with tempfile.TemporaryDirectory(prefix="kerberos-calib-") as tmp:
+        if args.sim:
+            from kerberos.sim.calib_views import POSES_FILE, stereo_views
+
+            cfg = _sim_calib_config(args)
+            folder = folder or Path(tmp)
+            square = square or 0.06
+            stereo_views(cfg, folder, args.pairs, _progress("hall"), board, square)
+            poses = folder / POSES_FILE
+        elif folder is None or square is None:
+            raise UserError("calibrate stereo: give DIR and --square, or --sim")
+        cal, summary = calibrate(folder, board, square, _progress("corners"))
+        if poses is not None:
+            cfg = _sim_calib_config(args) if args.sim else _load_config(args, {})
+            cal, head = calibrate_head(cal, folder, poses, board, cfg.robot)
+            summary.update(head)
+        save_stereo_calibration(args.out, cal, {"pairs_used": summary["pairs_used"]})
+    print(format_summary(summary))
+    _write_json(args.json, summary)
+    return 0
+
+
+def _calibrate_fisheye(args) -> int:
+    import tempfile
+
+    from kerberos.calib.fisheye import fit_both, format_scores, read_views
+    from kerberos.io import datasets as ds
+    from kerberos.world.vision.colors import ColorTable
+
+    cfg = _sim_calib_config(args)
+    table = ds.load_color_table(args.table) if args.table else ColorTable.from_hsv()
+    with tempfile.TemporaryDirectory(prefix="kerberos-calib-") as tmp:
+        folder = args.dir
+        if args.sim:
+            from kerberos.sim.calib_views import fisheye_views
+
+            folder = folder or Path(tmp)
+            fisheye_views(cfg, folder, args.views, _progress("hall"))
+        elif folder is None:
+            raise UserError("calibrate fisheye: give DIR (positions.json and images) or --sim")
+        uv, xy, _, missed = read_views(folder, cfg.robot, cfg.field, table, _progress("images"))
+    models, scores = fit_both(uv, xy, cfg.robot, cfg.field)
+    scores["ball_not_found"] = missed
+    chosen = models[args.model]
+    ds.save_fisheye_calibration(args.out, type(chosen)(chosen.kind, chosen.polar, chosen.model,
+                                                        chosen.T_robot_cam, scores))
+    print(format_scores(scores, args.model))
+    _write_json(args.json, scores)
     return 0
 
 

@@ -52,6 +52,7 @@ class VisionConfig:
     stereo_calibration: str = ""  # `kerberos calibrate stereo` file; empty: the nominal rig of RobotConfig
     color_table: str = ""  # `kerberos calibrate colors` file; empty: the default HSV table
     ball_classifier: str = ""  # `kerberos calibrate ball` file; empty: the seed's best ball blob
+    fisheye_calibration: str = ""  # `kerberos calibrate fisheye` file (polar or opencv model); empty: the drawing's
 
     def __post_init__(self) -> None:
         if not 1.0 <= self.frame_rate_hz <= 1000.0:
@@ -95,6 +96,9 @@ class SimConfig:
     pan_miscount_rate: float = 0.0  # chance per pan command that the stepper board loses count (7.1)
     stack_wait_s: float = 60.0  # the stack's actors must all report within this
     scenario: str = ""  # path of a JSON scenario; empty: the seeded shot mix
+    tolerances: bool = True  # the hall's robot differs from the drawing by a real build's errors (sim.tolerances)
+    robot_seed: int = 2001  # which build: the same robot whatever the match's seed
+    light: bool = True  # the hall's light varies (brightness, colour temperature, unevenness), seeded per match
 
     def __post_init__(self) -> None:
         if self.shots < 1:

@@ -12,8 +12,10 @@ from __future__ import annotations
 import dataclasses
 
 from kerberos.actors.base import Actor, Out
-from kerberos.io.datasets import load_ball_classifier, load_color_table, load_stereo_calibration
 from kerberos.actors.rings import RingReader
+from kerberos.io.datasets import (
+    load_ball_classifier, load_color_table, load_fisheye_calibration, load_stereo_calibration,
+)
 from kerberos.world.pairing import StereoPairer
 from kerberos.world.pan import PanTracker
 from kerberos.world.vision.colors import ColorTable
@@ -54,7 +56,7 @@ class StereoLocator(Actor):
         newest = max(left, right, key=lambda r: r.t_ns)
         if self.pan.homing_at(left.t_ns) or self.pan.homing_at(right.t_ns):
             self.stats.extra["homing"] = self.stats.extra.get("homing", 0) + 1  # pan unknown: no fix
-            return [Out("ball_stereo", _caused_by(not_seen("stereo", left.t_ns, left.seq), newest))]
+            return [Out("ball_stereo", _caused_by(not_seen("stereo", left.t_ns, left.seq, miss="homing"), newest))]
         vl, vr = self.reader.view(left), self.reader.view(right)
         if vl is None or vr is None:
             self.stats.frames_torn += 1
@@ -84,9 +86,11 @@ class FisheyeLocator(Actor):
     async def start(self, ctx) -> None:
         c = self.cfg
         table = load_color_table(c.vision.color_table) if c.vision.color_table else ColorTable.from_hsv()
+        cal = c.vision.fisheye_calibration
         self.core = FisheyeBallLocator(c.robot, c.field, table,
                                        min_area_px=c.vision.fisheye_min_area_px,
-                                       min_roundness=c.vision.fisheye_min_roundness)
+                                       min_roundness=c.vision.fisheye_min_roundness,
+                                       calibration=load_fisheye_calibration(cal) if cal else None)
         self.reader = RingReader(ctx.bus.robot)
 
     async def on_message(self, topic, msg, now_ns):

@@ -166,11 +166,12 @@ class MatchPlay:
             return self.world.take_events()
 
     async def _capture(self, cam: str, t: int) -> None:
-        answer = {"right": ("stereo", self.last_left_ns), "fisheye": ("fisheye", t)}.get(cam)
+        stamp = self.hall.stamp(cam, t)  # the camera's clock, not the hall's
+        answer = {"right": ("stereo", self.last_left_ns), "fisheye": ("fisheye", stamp)}.get(cam)
         if cam == "left":
-            self.last_left_ns = t
+            self.last_left_ns = stamp
         with self.hall.world_lock:
-            self.scorer.remember(cam, t, self.world.truth())
+            self.scorer.remember(cam, stamp, self.world.truth())
         boards = self.hall.boards
         counts = {"wheel": boards["wheel"].rx_counts[MsgType.SET_WHEEL_SPEEDS],
                   "pan": boards["pan"].rx_counts[MsgType.SET_PAN_TARGET],
@@ -182,7 +183,7 @@ class MatchPlay:
                 # exposure, so that no actor can see a frame before its time
                 self.local_clock.advance(t)
             self.hall.publish_clock(t)
-        wall = self.hall.expose(cam, t)
+        wall = self.hall.expose(cam, t, stamp)
         if answer is not None and self.hall.lockstep:
             await self._barrier(answer, t, wall, counts, states_before)
 
@@ -222,6 +223,8 @@ def _collect(result: MatchResult, hall: Hall, traffic: Traffic) -> None:
                               for k, v in traffic.health.items() if v.latency_n}
     result.kicks_fired = hall.keeper.kicks_fired()
     result.wheel_writes_s = [t / 1e9 for t in hall.boards["wheel"].set_wall_ns]
+    result.robot_build = {"tolerances": hall.cfg.sim.tolerances, "pan_lost_steps": hall.keeper.lost_steps(),
+                          **hall.body.describe()}
 
 
 async def _settle_health(traffic: Traffic, cfg) -> None:
@@ -238,7 +241,7 @@ async def run_match(cfg, shots, progress=None, log_dir=None, verbose: bool = Fal
         hall.open()  # inside: what a failed open made is closed again
         stack_cfg = hall.stack_config()
         names = [s.name for s in registry.resolve(stack_cfg.launch.actors)]
-        scorer = Scorer(cfg, result)
+        scorer = Scorer(cfg, result, hall.body)
         traffic = Traffic(hall.bus, scorer, result)
         local_clock = None
         if cfg.launch.processes:
@@ -256,6 +259,7 @@ async def run_match(cfg, shots, progress=None, log_dir=None, verbose: bool = Fal
                 await match.play(shots, progress)
                 await _settle_health(traffic, cfg)
                 _collect(result, hall, traffic)
+                scorer.finish()
                 stack_task.cancel()
                 traffic_task.cancel()
         except BaseExceptionGroup as eg:
@@ -273,7 +277,7 @@ async def run_hall(cfg, shots, on_ready: Callable[[Hall], None], progress=None) 
     try:
         hall.open()
         names = [s.name for s in registry.resolve(cfg.launch.actors)]
-        scorer = Scorer(cfg, result)
+        scorer = Scorer(cfg, result, hall.body)
         traffic = Traffic(hall.bus, scorer, result)
         match = MatchPlay(hall, traffic, scorer, result)
         try:
@@ -284,6 +288,7 @@ async def run_hall(cfg, shots, on_ready: Callable[[Hall], None], progress=None) 
                 await match.play(shots, progress)
                 await _settle_health(traffic, cfg)
                 _collect(result, hall, traffic)
+                scorer.finish()
                 traffic_task.cancel()
         except BaseExceptionGroup as eg:
             _raise_plain(eg)

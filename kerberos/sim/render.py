@@ -20,7 +20,9 @@ import numpy as np
 
 from kerberos.sim import raycast as rc
 from kerberos.sim.field_cast import FieldCaster
+from kerberos.sim.light import Light, LightPainter
 from kerberos.sim.scene import LIGHT_DIR, MARKER_BAND, RobotBox, Scene, lambert
+from kerberos.sim.tolerances import TrueRobot
 from kerberos.world import geometry as g
 from kerberos.world.field import NOMINAL_BGR, Color, FieldConfig
 from kerberos.world.robot import RobotConfig
@@ -116,14 +118,21 @@ class _View:
 
 
 class Renderer:
-    """Renders the stereo pair (left/right) and the fisheye of our keeper for a ``Scene``."""
+    """Renders the stereo pair (left/right) and the fisheye of our keeper for a ``Scene``.
+
+    The cameras are those of ``body``, the robot as built (``kerberos.sim.tolerances``);
+    without one, a robot built exactly to the drawing ``robot``.
+    """
 
     def __init__(self, field: FieldConfig, robot: RobotConfig, seed: int, noise_sigma: float = 6.0,
-                 exposure_s: float = 0.01):
+                 exposure_s: float = 0.01, body: TrueRobot | None = None, light: Light | None = None):
         self.field, self.robot, self.exposure_s = field, robot, exposure_s
-        self._rig = robot.stereo_rig()
+        self.light = light
+        self._light = LightPainter(light) if light is not None else None  # None: the reference light
+        self.body = body if body is not None else TrueRobot.exact(robot)
+        self._rig = self.body.stereo_rig()
         self._views = {"left": _View(self._rig.left), "right": _View(self._rig.right),
-                       "fisheye": _View(robot.fisheye_model(), (robot.T_robot_fisheye(), robot))}
+                       "fisheye": _View(self.body.fisheye_model(), (self.body.T_robot_fisheye(), robot))}
         self._field_caster = FieldCaster(field, np.random.default_rng([seed, 2]))
         self._init_noise(seed, noise_sigma)
 
@@ -138,24 +147,23 @@ class Renderer:
     def camera_pose(self, camera: str, keeper_xy_theta: tuple[float, float, float],
                     pan_rad: float = 0.0) -> np.ndarray:
         """T_field_cam (4, 4) of camera 'left', 'right' (head at ``pan_rad``) or 'fisheye'."""
-        T_field_robot = g.field_from_robot(*keeper_xy_theta)
-        if camera == "fisheye":
-            return T_field_robot @ self.robot.T_robot_fisheye()
-        if camera not in ("left", "right"):
-            raise ValueError(f"camera must be 'left', 'right' or 'fisheye', got {camera!r}")
-        mount = self._rig.T_head_left() if camera == "left" else self._rig.T_head_right()
-        return T_field_robot @ self.robot.T_robot_head(pan_rad) @ mount
+        return self.body.T_field_camera(camera, keeper_xy_theta, pan_rad)
 
     def render_stereo(self, camera: str, scene: Scene, pan_rad: float, pan_rate_radps: float,
-                      out: np.ndarray) -> None:
+                      out: np.ndarray, overlay=None) -> None:
         """Render camera 'left' or 'right' of the head at ``pan_rad`` into ``out`` (H, W, 3) uint8 BGR.
 
         ``pan_rate_radps`` smears the image horizontally by pan_rate * exposure * f pixels.
+        ``overlay(model, bgr, T_field_cam)``, if given, paints into the clean image before the
+        camera's faults (a calibration target held in front of the head).
         """
         if camera not in ("left", "right"):
             raise ValueError(f"camera must be 'left' or 'right', got {camera!r}")
         view = self._views[camera]
-        self._render(view, self.camera_pose(camera, scene.keeper_xy_theta, pan_rad), scene, out)
+        pose = self.camera_pose(camera, scene.keeper_xy_theta, pan_rad)
+        self._render(view, pose, scene, out)
+        if overlay is not None:
+            overlay(view.model, view.bgr, pose)
         smear_px = abs(pan_rate_radps) * self.exposure_s * view.model.fx_px
         if smear_px > 1.0:
             cv2.filter2D(view.bgr, -1, _smear_kernel(smear_px), dst=view.tmp, borderType=cv2.BORDER_REFLECT)
@@ -178,6 +186,8 @@ class Renderer:
         for box in scene.robots:
             self._draw_robot(view, o, d, T_cam_field, box)
         self._draw_ball(view, o, d, T_cam_field, scene)
+        if self._light is not None:
+            self._light.apply(view.col8, o, d, view.depth)
         if view.all_active:
             packed = view.col.reshape(view.height, view.width)
         else:
