@@ -73,7 +73,7 @@ class DriveController(_BoardActor):
     consumes = (("cmd_drive", {}),)
     produces = ("odometry",)
     board_kind = "wheel"
-    tick_period_s = 0.02  # realtime: odometry at 50 Hz and the board's watchdog fed between commands
+    tick_period_s = 0.02  # realtime: the control loop, odometry at 50 Hz and the board's watchdog fed
 
     def __init__(self, cfg) -> None:
         super().__init__(cfg)
@@ -81,7 +81,6 @@ class DriveController(_BoardActor):
         self.odo = Odometer(cfg.robot, start)
         self.control = BaseLineDrive(cfg.robot, cfg.drive)
         self.cmd = None
-        self._last_step_ns = 0
 
     async def start(self, ctx) -> None:
         await super().start(ctx)
@@ -94,12 +93,11 @@ class DriveController(_BoardActor):
         return out
 
     async def on_tick(self, now_ns):
-        if now_ns - self._last_step_ns < self.tick_period_s * 1e9 / 2:
-            return []  # a command was just carried out: the board is fed and the odometry fresh
+        # every tick, also just after a command: the control loop's period is the tick's, 20 ms,
+        # whatever the planner sends between (a tick skipped after a command made it 20-30 ms)
         return await self._step(now_ns)
 
     async def _step(self, now_ns: int) -> list[Out]:
-        self._last_step_ns = now_ns
         c = self.cmd
         p = self.odo.pose
         if c is None:  # nothing commanded yet: hold still

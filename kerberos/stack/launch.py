@@ -161,7 +161,17 @@ class ProcessStack:
         proc.stdin.write(self._config_json)
         proc.stdin.close()
         self.pids[name] = proc.pid
+        self._set_nice(name, proc.pid)
         return proc
+
+    def _set_nice(self, name: str, pid: int) -> None:
+        nice = registry.spec(name).nice
+        if not nice:
+            return
+        try:
+            os.setpriority(os.PRIO_PROCESS, pid, nice)
+        except OSError as exc:  # not permitted here: the loops still run, only later under load
+            log.info("actor process %s keeps the default priority (nice %d refused: %s)", name, nice, exc.strerror)
 
 
 async def _terminate(proc: asyncio.subprocess.Process) -> None:

@@ -7,7 +7,7 @@ opens ``devices.wheel_port`` and checks that the wheel board answers there.
 
 from __future__ import annotations
 
-from kerberos.actors.base import BoardPort, CameraPort, WebPort
+from kerberos.actors.base import CameraPort, WebPort
 from kerberos.errors import UserError
 from kerberos.io.bus import Bus
 from kerberos.io.cameras import CameraSettings, open_camera

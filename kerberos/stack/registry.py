@@ -32,6 +32,7 @@ class ActorSpec:
     cls: type[Actor]
     section: str
     kwargs: tuple[tuple[str, Any], ...] = ()
+    nice: int = 0  # its process's scheduling niceness with one process per actor (lower: sooner)
 
     def make(self, cfg) -> Actor:
         actor = self.cls(cfg, **dict(self.kwargs))
@@ -39,6 +40,10 @@ class ActorSpec:
             raise RuntimeError(f"registry says {self.name!r}, the actor calls itself {actor.name!r}")
         return actor
 
+
+# The controllers' loops run before vision when the cores are busy: their work is small and
+# late is worse than never (seed 7.1). Needs root, CAP_SYS_NICE or LimitNICE (deploy/).
+CONTROL_NICE = -10
 
 REGISTRY: tuple[ActorSpec, ...] = (
     ActorSpec("grabber_left", Grabber, "devices", (("camera", "left"),)),
@@ -48,9 +53,9 @@ REGISTRY: tuple[ActorSpec, ...] = (
     ActorSpec("fisheye_locator", FisheyeLocator, "vision"),
     ActorSpec("rps", RPSKeeper, "rps"),
     ActorSpec("planner", PlannerActor, "planner"),
-    ActorSpec("pan", PanController, "devices"),
-    ActorSpec("kicker", KickerController, "devices"),
-    ActorSpec("drive", DriveController, "drive"),
+    ActorSpec("pan", PanController, "devices", nice=CONTROL_NICE),
+    ActorSpec("kicker", KickerController, "devices", nice=CONTROL_NICE),
+    ActorSpec("drive", DriveController, "drive", nice=CONTROL_NICE),
     ActorSpec("game", GameActor, "bus"),
     ActorSpec("coach_link", CoachLink, "bus"),
 )

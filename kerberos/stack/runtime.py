@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import math
 import time
 from collections import deque
 from dataclasses import dataclass, field
@@ -247,10 +248,19 @@ class Supervisor:
             emit(outs)
 
     async def _tick_loop(self, actor: Actor) -> None:
+        """Ticks on a fixed grid (not a sleep after each tick, which drifts by the tick's own work
+        and every delay of the loop); a tick missed while the loop was busy is skipped, not bunched."""
         emit = self._emitter(actor)
+        loop = asyncio.get_running_loop()
+        period = actor.tick_period_s
+        due = loop.time() + period
         while True:
-            await asyncio.sleep(actor.tick_period_s)
+            await asyncio.sleep(max(0.0, due - loop.time()))
             emit(await actor.on_tick(self.clock.now_ns()))
+            due += period
+            late = loop.time() - due
+            if late > 0:
+                due += period * math.ceil(late / period)
 
     # --- health -------------------------------------------------------------------------
 
