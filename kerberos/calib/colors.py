@@ -15,7 +15,6 @@ light change, clipped at 255) and scored again, which shows the seed's finding i
 from __future__ import annotations
 
 from functools import partial
-from pathlib import Path
 
 import numpy as np
 

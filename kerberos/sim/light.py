@@ -18,7 +18,6 @@ reference (the light the nominal colours are defined under) by:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np

@@ -9,7 +9,6 @@ import pytest
 from kerberos import cli, config
 from kerberos.io import datasets as ds
 from kerberos.sim.tolerances import TrueRobot
-from kerberos.world import geometry as g
 
 
 def _truth(cfg):
