@@ -11,6 +11,7 @@ import uuid
 import pytest
 
 from kerberos.stack.registry import ACTOR_NAMES
+from tests.support.ports import free_port
 from tests.support.procs import children, shm_entries, wait_exit
 
 KERBEROS = [sys.executable, "-m", "kerberos"]
@@ -65,8 +66,9 @@ def test_ctrl_c_stops_a_command_quietly(tmp_path, argv):
     t0 = time.monotonic()
     p.send_signal(signal.SIGINT)
     code = wait_exit(p, 10.0)
-    assert code == 0 and time.monotonic() - t0 <= STOP_BOUND_S
+    took = time.monotonic() - t0
     err = p.stderr.read()
+    assert code == 0 and took <= STOP_BOUND_S, (code, took, err[-2000:])
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     assert shm_entries(robot) == []
 
@@ -109,9 +111,7 @@ def test_an_error_a_user_can_cause_is_one_line_and_exit_2(tmp_path, argv, words)
 
 def test_watch_ends_when_the_match_does(tmp_path):
     robot, cfg = robot_config(tmp_path)
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        ep = f"tcp/127.0.0.1:{s.getsockname()[1]}"
+    ep = f"tcp/127.0.0.1:{free_port()}"
     sim = subprocess.Popen(KERBEROS + ["sim", "--shots", "1", "--quiet", "--config", cfg, "--listen", ep],
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     watch = subprocess.Popen(KERBEROS + ["watch", "--robot", robot, "--connect", ep, "--topics", "decision"],

@@ -3,11 +3,7 @@ several robots at once, and only the coach's credentials may command a robot."""
 
 import asyncio
 import json
-import os
-import signal
-import socket
 import subprocess
-import sys
 import time
 import uuid
 
@@ -17,51 +13,8 @@ import zenoh
 
 from kerberos.io import codec, credentials, keys
 from kerberos.world.messages import CoachCommand, DriveCommand, KickCommand, SimClock
-from tests.support.coachclient import Views, session
-from tests.support.procs import wait_exit
-
-KERBEROS = [sys.executable, "-m", "kerberos"]
-
-
-@pytest.fixture
-def runtime(tmp_path, monkeypatch):
-    """A runtime directory of the test's own: its local users and matches meet no other run's."""
-    d = tmp_path / "run"
-    monkeypatch.setenv("KERBEROS_RUNTIME_DIR", str(d))
-    return d
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def start_match(tmp_path, robot: str, shots: int = 40, extra=()) -> subprocess.Popen:
-    cfg = tmp_path / f"{robot}.toml"
-    cfg.write_text(f'[bus]\nrobot = "{robot}"\n')
-    return subprocess.Popen(KERBEROS + ["sim", "--clock", "realtime", "--shots", str(shots), "--quiet",
-                                        "--config", str(cfg), *extra],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=os.environ.copy())
-
-
-def wait_advertised(robot: str, timeout_s: float = 60.0) -> dict:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        for m in credentials.local_matches():
-            if m["robot"] == robot:
-                return m
-        time.sleep(0.05)
-    raise AssertionError(f"match {robot} never advertised")
-
-
-def stop(*procs) -> None:
-    for p in procs:
-        if p.poll() is None:
-            p.send_signal(signal.SIGTERM)
-    for p in procs:
-        wait_exit(p, 10)
-
+from tests.support.coachclient import KERBEROS, Views, session, start_match, stop, wait_advertised, wait_served
+from tests.support.ports import free_port
 
 async def _page_states(url: str, command: str | None, seconds: float) -> list[dict]:
     out = []
@@ -87,12 +40,7 @@ def test_a_local_coach_finds_the_match_with_no_flags_and_stops_and_starts_it(tmp
         coach = subprocess.Popen(KERBEROS + ["coach", "--http", f"127.0.0.1:{port}"], stdout=subprocess.DEVNULL,
                                  stderr=subprocess.PIPE, text=True)
         url = f"http://127.0.0.1:{port}/ws"
-        for _ in range(200):  # until the page is served
-            try:
-                with socket.create_connection(("127.0.0.1", port), 0.2):
-                    break
-            except OSError:
-                time.sleep(0.05)
+        wait_served(port)
         states = asyncio.run(_page_states(url, None, 3.0))
         robots = [r for s in states for r in s["robots"] if r["name"] == robot]
         assert robots and robots[-1]["actors"]["running"] == robots[-1]["actors"]["total"] > 10

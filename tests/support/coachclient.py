@@ -3,13 +3,61 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
+import socket
+import subprocess
+import sys
 import threading
 import time
 
 import zenoh
 
-from kerberos.io import codec, keys
+from kerberos.io import codec, credentials, keys
 from kerberos.world.messages import RobotView
+from tests.support.procs import wait_exit
+
+KERBEROS = [sys.executable, "-m", "kerberos"]
+
+
+def start_match(tmp_path, robot: str, shots: int = 40, extra=()) -> subprocess.Popen:
+    """A realtime simulated match under the robot name ``robot``, advertised in the runtime dir."""
+    cfg = tmp_path / f"{robot}.toml"
+    cfg.write_text(f'[bus]\nrobot = "{robot}"\n')
+    return subprocess.Popen(KERBEROS + ["sim", "--clock", "realtime", "--shots", str(shots), "--quiet",
+                                        "--config", str(cfg), *extra],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=os.environ.copy())
+
+
+def wait_advertised(robot: str, timeout_s: float = 60.0) -> dict:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        for m in credentials.local_matches():
+            if m["robot"] == robot:
+                return m
+        time.sleep(0.05)
+    raise AssertionError(f"match {robot} never advertised")
+
+
+def wait_served(port: int, timeout_s: float = 20.0) -> None:
+    """Until something accepts connections on the loopback ``port`` (the coach's page)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            with socket.create_connection(("127.0.0.1", port), 0.2):
+                return
+        except OSError:
+            time.sleep(0.05)
+    raise AssertionError(f"nothing serves 127.0.0.1:{port}")
+
+
+def stop(*procs) -> None:
+    """SIGTERM to each, then wait for each (killed if it does not exit)."""
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGTERM)
+    for p in procs:
+        wait_exit(p, 10)
 
 
 def session(endpoints, user: str | None = "coach", password: str | None = None, mode: str = "peer") -> zenoh.Session:
