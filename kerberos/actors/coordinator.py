@@ -16,6 +16,7 @@ from kerberos.world.coordinator import Coordinator
 from kerberos.world.messages import ID
 
 PAGE_PERIOD_NS = 100_000_000  # the page is redrawn ten times a second
+QUIET_NS = 2_000_000_000  # headless with a duration: no new command in its last 2 s, so each sent is acknowledged
 
 
 class CoordinatorActor(Actor):
@@ -33,6 +34,7 @@ class CoordinatorActor(Actor):
         self.ui = None
         self._pushed_ns = 0
         self._every_ns = int(c.command_every_s * 1e9)
+        self._duration_ns = int(c.duration_s * 1e9)
         self._last_command_ns = None
 
     async def start(self, ctx) -> None:
@@ -71,6 +73,8 @@ class CoordinatorActor(Actor):
     def _periodic_command(self, now_ns: int) -> None:
         """Headless measurements: a harmless command (the score) every ``coach.command_every_s``."""
         if not self._every_ns or not self.core.robots:
+            return
+        if self._duration_ns and now_ns - self.core.started_ns > self._duration_ns - QUIET_NS:
             return
         if self._last_command_ns is None or now_ns - self._last_command_ns >= self._every_ns:
             self._last_command_ns = now_ns

@@ -9,7 +9,8 @@ configuration is written:
   key table) the UDP link (``?rel=0``), so a lost packet delays nothing behind it. Both sides
   allow several links per session (``max_links``). Connection attempts are retried fast
   (``connect_retry_ms``) and give up a handshake quickly (``open_timeout_ms``), so a session
-  opened while the link loses packets gets through. docs/network.md has the measurements.
+  opened while the link loses packets gets through; a short lease (``lease_ms``) ends a session
+  over a dead link while it is dead. docs/network.md has the measurements.
 - **Authentication**: ``user``/``password`` (or ``password_file``) are this session's
   credentials; ``users_file`` (lines ``user:password``) makes its listeners refuse any session
   without valid ones; ``acl`` installs the access rules of ``kerberos.io.acl``.
@@ -75,7 +76,11 @@ class BusConfig:
     open: bool = False  # serve without authentication (for generic zenoh tools): anyone may command
     udp_companions: bool = True  # every TCP endpoint gets a UDP side for best-effort traffic
     max_links: int = 4
-    lease_ms: int = 10_000  # a peer silent this long is gone
+    # A peer silent this long is gone. Short, so a blackout of seconds (wavelan "often drops
+    # down to zero", 2.3.3) ends both sides' sessions while it lasts and the link is made anew
+    # the moment it is back. With zenoh's 10 s, a 10 s blackout sat on the edge: mostly the
+    # session lived through it, but in 2 of 6 runs the coach heard nothing for the 6 s after it.
+    lease_ms: int = 3_000
     connect_retry_ms: int = 100  # the first retry of a connection; doubling up to ...
     connect_retry_max_ms: int = 500
     open_timeout_ms: int = 500  # a handshake not done by then is tried again

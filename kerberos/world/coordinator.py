@@ -98,6 +98,7 @@ class LinkStats:
     window_ns: int
     arrivals: deque = field(default_factory=deque)  # (receive ns, seq, age s)
     ages_s: list = field(default_factory=list)  # every accepted view's age, for the whole run
+    received_ns: list = field(default_factory=list)  # ... and when it came (the coach's clock)
     per_second: dict = field(default_factory=dict)  # whole second of the coach clock -> views
     offset_ns: float = math.inf  # min(receive - publish): the clock offset plus the fastest transit
 
@@ -106,6 +107,7 @@ class LinkStats:
         self.offset_ns = min(self.offset_ns, raw)
         self.arrivals.append((now_ns, view.seq, raw / _NS))
         self.ages_s.append(raw / _NS)
+        self.received_ns.append(now_ns)
         sec = now_ns // _NS
         self.per_second[sec] = self.per_second.get(sec, 0) + 1
         while self.arrivals and now_ns - self.arrivals[0][0] > self.window_ns:
@@ -271,5 +273,7 @@ class Coordinator:
                 "commands_sent": r.outbox.sent, "commands_acked": r.outbox.acked,
                 "commands_applied": r.view.applied, "command_retries": r.outbox.retries,
                 "link": {"loss": round(r.link.loss(), 3), "latency_ms": round(r.link.latency_s() * 1e3, 2)},
+                # every view: when it came (the coach's monotonic clock, s) and how old it was (s)
+                "views_t_age": [[round(t / _NS, 3), round(a, 4)] for t, a in zip(r.link.received_ns, r.link.ages_s)],
             }
         return out
