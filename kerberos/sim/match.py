@@ -183,7 +183,13 @@ class MatchPlay:
                 # exposure, so that no actor can see a frame before its time
                 self.local_clock.advance(t)
             self.hall.publish_clock(t)
-        wall = self.hall.expose(cam, t, stamp)
+        if self.hall.lockstep:
+            wall = self.hall.expose(cam, t, stamp)
+        else:
+            # realtime: rendering (about 10 ms a frame) off the loop, which the stack in this
+            # process shares; on it, three cameras held the stack's messages 30 ms in every 40
+            # and commands queued up to a second (docs/simulation.md)
+            wall = await asyncio.to_thread(self.hall.expose, cam, t, stamp)
         if answer is not None and self.hall.lockstep:
             await self._barrier(answer, t, wall, counts, states_before)
 
