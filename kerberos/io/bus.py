@@ -8,12 +8,27 @@ validation happen on the loop, where bad payloads are counted and dropped.
 Sessions are always closed (zenoh-python hangs at exit otherwise); ``Bus`` is an async
 context manager and closing undeclares every subscriber first. Multicast scouting is off
 unless configured: peers find each other through ``listen``/``connect`` endpoints.
+
+A session that connects with UDP companions (``kerberos.io.link``) may open its transport on
+the UDP link when, under loss, that handshake wins the race with TCP's. What zenoh sends on a
+new transport (each side's interest in the other's declarations, and the declarations) then
+goes best effort and may be lost for good: the peer would never send what we subscribed to,
+nor we what it did (seen: a coach started during 30% loss heard nothing in 3-4 of 10 tries).
+Two cures, measured in docs/network.md:
+
+- a side that may start over (``reopen_lossy_first``: the coach, a watcher) closes such a
+  session at once and opens a new one, up to ``REOPEN_TRIES`` times, its subscriptions and
+  liveliness tokens declared again on the new one;
+- a side that must not (the robot), or one out of tries, declares its subscriptions again
+  when a reliable link joins (``redeclarations`` counts it): undeclared and declared anew, as
+  zenoh sends nothing for a second subscriber on a key the session already has.
 """
 
 from __future__ import annotations
 
 import asyncio
 import logging
+import os
 from collections import deque
 from dataclasses import dataclass
 
@@ -98,6 +113,50 @@ class Inbox:
         return n
 
 
+class _Subscription:
+    """One subscription of the bus: what it is, so it can be declared again."""
+
+    __slots__ = ("key_expr", "on_sample", "liveliness", "zsub")
+
+    def __init__(self, key_expr: str, on_sample, liveliness: bool) -> None:
+        self.key_expr, self.on_sample, self.liveliness, self.zsub = key_expr, on_sample, liveliness, None
+
+    def declare(self, session: zenoh.Session) -> None:
+        # the old one goes first: zenoh sends nothing for a second subscriber on the same key
+        # of a session, nor for the first one leaving while the second remains
+        self.undeclare()
+        if self.liveliness:
+            self.zsub = session.liveliness().declare_subscriber(self.key_expr, self.on_sample, history=True)
+        else:
+            self.zsub = session.declare_subscriber(self.key_expr, self.on_sample)
+
+    def undeclare(self) -> None:
+        if self.zsub is not None:
+            self.zsub.undeclare()
+            self.zsub = None
+
+
+class _Token:
+    """A liveliness token of the bus, kept so it can be declared again on a new session."""
+
+    __slots__ = ("key_expr", "ztoken")
+
+    def __init__(self, key_expr: str) -> None:
+        self.key_expr, self.ztoken = key_expr, None
+
+    def declare(self, session: zenoh.Session) -> None:
+        self.undeclare()
+        self.ztoken = session.liveliness().declare_token(self.key_expr)
+
+    def undeclare(self) -> None:
+        if self.ztoken is not None:
+            self.ztoken.undeclare()
+            self.ztoken = None
+
+
+REOPEN_TRIES = 5  # sessions opened over UDP started over, then the reliable link's redeclaration
+
+
 class Bus:
     """One zenoh session of this process, shared by its actors."""
 
@@ -105,8 +164,12 @@ class Bus:
         self.cfg = cfg
         self.robot = cfg.robot
         self._session: zenoh.Session | None = None
-        self._subs: list = []
-        self._tokens: list = []
+        self._subs: list[_Subscription] = []
+        self._links = None  # the link events listener, for sessions with a lossy side
+        self.redeclarations = 0
+        self.reopens = 0  # sessions started over because their transport opened over UDP
+        self._seen_zids: set = set()  # peers whose transport's first link we have seen
+        self._tokens: list[_Token] = []
         self._pubs: dict[str, zenoh.Publisher] = {}
         self._loop: asyncio.AbstractEventLoop | None = None
         self.counters = Counters()
@@ -121,25 +184,81 @@ class Bus:
     def open(self) -> None:
         """Open the session. Raises BusError (a UserError) naming the endpoint zenoh refused."""
         self._loop = asyncio.get_running_loop()
+        if os.environ.get("RUST_LOG"):  # zenoh's own log, to stderr, only when asked for
+            zenoh.init_log_from_env_or("error")
+        self._open_session()
+
+    def _open_session(self) -> None:
         try:
             self._session = zenoh.open(self.cfg.zenoh_config())
         except zenoh.ZError as exc:
             raise BusError(_bus_error_text(str(exc), self.cfg)) from None
+        self._seen_zids = set()
+        if self.cfg.udp_companions and (self.cfg.connect or self.cfg.listen):  # either end may see it
+            self._links = self._session.info.declare_link_events_listener(self._on_link_event, history=True)
+
+    def _on_link_event(self, event) -> None:  # zenoh thread
+        link = event.link
+        log.info("link %s: %s -> %s (%s)", "up" if event.kind == zenoh.SampleKind.PUT else "down",
+                 link.src, link.dst, link.reliability)
+        if event.kind != zenoh.SampleKind.PUT:
+            return
+        first = link.zid not in self._seen_zids
+        self._seen_zids.add(link.zid)
+        if link.reliability != zenoh.Reliability.RELIABLE:
+            if first and self.cfg.reopen_lossy_first and self.reopens < REOPEN_TRIES:
+                self._loop.call_soon_threadsafe(self._reopen, self._session)
+            return
+        session = self._session
+        if session is None:
+            return
+        try:
+            lossy_first = any(other.zid == link.zid and other.reliability == zenoh.Reliability.BEST_EFFORT
+                              for other in session.info.links())
+            if lossy_first:
+                self._loop.call_soon_threadsafe(self._redeclare)
+        except (RuntimeError, zenoh.ZError):
+            pass  # closing
+
+    def _redeclare(self) -> None:
+        if self._session is None:
+            return
+        for sub in self._subs:
+            sub.declare(self._session)
+        self.redeclarations += 1
+        log.info("a reliable link joined a transport opened over UDP: %d subscriptions declared again",
+                 len(self._subs))
+
+    def _reopen(self, session) -> None:
+        """Start over on a new session (its transport opened over UDP); everything declared again."""
+        if self._session is not session or session is None:
+            return  # closed, or started over already
+        self.reopens += 1
+        log.info("the link opened over UDP, where its declarations may be lost: session started over (%d of %d)",
+                 self.reopens, REOPEN_TRIES)
+        self._close_session()
+        self._open_session()
+        for decl in (*self._subs, *self._tokens):
+            decl.declare(self._session)
+
+    def _close_session(self) -> None:
+        for decl in (*self._subs, *self._tokens, *((self._links,) if self._links is not None else ())):
+            try:
+                decl.undeclare()
+            except zenoh.ZError:
+                pass
+        self._links = None
+        self._pubs.clear()
+        self._session.close()
+        self._session = None
 
     def close(self) -> None:
         """Undeclare everything and close the session; safe to call twice."""
         if self._session is None:
             return
-        for sub in (*self._subs, *self._tokens):
-            try:
-                sub.undeclare()
-            except zenoh.ZError:
-                pass
+        self._close_session()
         self._subs.clear()
         self._tokens.clear()
-        self._pubs.clear()
-        self._session.close()
-        self._session = None
 
     @property
     def session(self) -> zenoh.Session:
@@ -187,7 +306,11 @@ class Bus:
             except RuntimeError:
                 pass  # loop already closed during shutdown
 
-        sub = self.session.declare_subscriber(keys.subscription(topic, robot or self.robot, **parts), on_sample)
+        return self._subscribe(keys.subscription(topic, robot or self.robot, **parts), on_sample)
+
+    def _subscribe(self, key_expr: str, on_sample, liveliness: bool = False) -> _Subscription:
+        sub = _Subscription(key_expr, on_sample, liveliness)
+        sub.declare(self.session)
         self._subs.append(sub)
         return sub
 
@@ -213,7 +336,8 @@ class Bus:
 
     def declare_alive(self, name: str):
         """A liveliness token ``kerberos/<robot>/alive/<name>``, gone with ``undeclare`` or the session."""
-        token = self.session.liveliness().declare_token(keys.key("alive", self.robot, actor=name))
+        token = _Token(keys.key("alive", self.robot, actor=name))
+        token.declare(self.session)
         self._tokens.append(token)
         return token
 
@@ -235,12 +359,11 @@ class Bus:
             except RuntimeError:
                 pass
 
-        self._subs.append(self.session.liveliness().declare_subscriber(
-            keys.subscription("alive", self.robot), on_sample, history=True))
+        self._subscribe(keys.subscription("alive", self.robot), on_sample, liveliness=True)
 
     def subscribe_raw(self, key_expr: str, on_sample) -> None:
         """A raw zenoh subscription kept until close (for services such as the sim clock)."""
-        self._subs.append(self.session.declare_subscriber(key_expr, on_sample))
+        self._subscribe(key_expr, on_sample)
 
     def put_raw(self, key_expr: str, payload: bytes) -> None:
         """Publish raw bytes (tests and tools that inject traffic)."""

@@ -75,6 +75,7 @@ class BusConfig:
     acl: bool = False  # install the access rules of kerberos.io.acl (with users_file)
     open: bool = False  # serve without authentication (for generic zenoh tools): anyone may command
     udp_companions: bool = True  # every TCP endpoint gets a UDP side for best-effort traffic
+    reopen_lossy_first: bool = False  # start over a session whose transport opened over UDP (kerberos.io.bus)
     max_links: int = 4
     # A peer silent this long is gone. Short, so a blackout of seconds (wavelan "often drops
     # down to zero", 2.3.3) ends both sides' sessions while it lasts and the link is made anew
@@ -94,6 +95,11 @@ class BusConfig:
             check_endpoint(ep)
         if self.acl and not self.users_file:
             raise ValueError("bus.acl needs bus.users_file: access rules go by authenticated user names")
+        if self.acl and self.connect:
+            # zenoh's usrpwd authenticates the side that connects, never the one it connects to:
+            # here a team router would match no user, and every message through it be denied
+            raise ValueError("bus.acl with bus.connect: the router this connects to cannot authenticate to it, "
+                             "so all its traffic would be denied; the router's own access rules hold (acl = false)")
 
     def secret(self) -> str:
         """This session's password, read from ``password_file`` when one is named: a file with
