@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
 # Install Kerberos as a robot daemon: system user, venv, config, systemd units, udev rules.
 # Idempotent: run it again after a `git pull` to update the code and the units; it never
-# overwrites /etc/kerberos/robot.toml or an installed udev rules file (you edit those).
+# overwrites /etc/kerberos/{robot,router}.toml, users.txt or an installed udev rules file
+# (you edit those).
 #
 #   sudo deploy/install.sh [--prefix DIR] [--confdir DIR] [--unitdir DIR] [--rulesdir DIR] [--dry-run]
 #   deploy/install.sh --units-only DESTDIR [--kerberos PATH] [--confdir DIR]
 #
 # --prefix DIR         the venv (default /opt/kerberos); not under /home, /root, /run/user,
 #                      /tmp or /var/tmp, which the unit hides from the daemon
-# --confdir DIR        where robot.toml lives (default /etc/kerberos)
+# --confdir DIR        where robot.toml, router.toml and users.txt live (default /etc/kerberos)
 # --unitdir DIR        where the units go (default /etc/systemd/system)
 # --rulesdir DIR       where the udev rules go (default /etc/udev/rules.d)
 # --dry-run            print what would be done, change nothing
@@ -109,10 +110,25 @@ run "$PREFIX/bin/python" -m pip install --quiet --upgrade "$REPO"
 
 # 3. The config: created once, readable by the daemon's group only (it may hold credentials).
 run install -d -m 0750 -o root -g "$USER_NAME" "$CONFDIR"
-if [[ -e "$CONFDIR/robot.toml" ]]; then
-    echo "kept $CONFDIR/robot.toml"
+for conf in robot.toml router.toml; do
+    if [[ -e "$CONFDIR/$conf" ]]; then
+        echo "kept $CONFDIR/$conf"
+    else
+        run install -m 0640 -o root -g "$USER_NAME" "$DEPLOY/$conf" "$CONFDIR/$conf"
+    fi
+done
+# The team's credentials (deploy/users.txt.example shows the form): random passwords, made
+# here once, never in the repo. The coach laptop needs the coach's line.
+if [[ -e "$CONFDIR/users.txt" ]]; then
+    echo "kept $CONFDIR/users.txt"
+elif ((DRY_RUN)); then
+    echo "+ write $CONFDIR/users.txt (robot and coach, random passwords)"
 else
-    run install -m 0640 -o root -g "$USER_NAME" "$DEPLOY/robot.toml" "$CONFDIR/robot.toml"
+    (umask 0137
+     printf 'robot:%s\ncoach:%s\n' "$(head -c 18 /dev/urandom | base64 | tr '+/' '-_')" \
+         "$(head -c 18 /dev/urandom | base64 | tr '+/' '-_')" > "$CONFDIR/users.txt")
+    chgrp "$USER_NAME" "$CONFDIR/users.txt"
+    echo "wrote $CONFDIR/users.txt (give the coach laptop its coach line: docs/deploy.md)"
 fi
 
 # 4. The units, rendered with the venv's kerberos.
@@ -147,6 +163,8 @@ Installed. Next steps:
   3. systemctl enable --now kerberos        (after an update: systemctl restart kerberos)
   4. systemctl status kerberos              (STATUS line: the daemon's health)
      journalctl -u kerberos -f
-  Optional, a zenoh router for the team network: write $CONFDIR/router.toml, then
+  5. The coach laptop: the coach line of $CONFDIR/users.txt into its password file
+     (deploy/coach.toml), then kerberos coach --config coach.toml
+  Optional, a zenoh router for the team network: check $CONFDIR/router.toml, then
      systemctl enable --now kerberos-router
 EOF

@@ -182,4 +182,6 @@ def _secured(bus):
     if bus.users_file:
         return bus
     users = credentials.local_users()
-    return dataclasses.replace(bus, users_file=str(users.path), acl=True, user="robot", password_file=str(users.path))
+    # joined to a team router, the router's access rules hold (kerberos.io.link: no acl with connect)
+    return dataclasses.replace(bus, users_file=str(users.path), acl=not bus.connect, user="robot",
+                               password_file=str(users.path))
