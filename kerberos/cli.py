@@ -460,26 +460,21 @@ def _calibrate(args) -> int:
 def _calibrate_stereo(args) -> int:
     import tempfile
 
-    from kerberos.calib.stereo import calibrate, calibrate_head, format_summary, parse_board
+    from kerberos.calib.stereo import calibrate, calibrate_head, calibrate_sim, format_summary, parse_board
     from kerberos.io.datasets import save_stereo_calibration
 
     board = parse_board(args.board)
-    square, poses, folder = args.square, args.poses, args.dir
-    with tempfile.TemporaryDirectory(prefix="kerberos-calib-") as tmp:
-        if args.sim:
-            from kerberos.sim.calib_views import POSES_FILE, stereo_views
-
-            cfg = _sim_calib_config(args)
-            folder = folder or Path(tmp)
-            square = square or 0.06
-            stereo_views(cfg, folder, args.pairs, _progress("hall"), board, square)
-            poses = folder / POSES_FILE
-        elif folder is None or square is None:
-            raise UserError("calibrate stereo: give DIR and --square, or --sim")
-        cal, summary = calibrate(folder, board, square, _progress("corners"))
-        if poses is not None:
-            cfg = _sim_calib_config(args) if args.sim else _load_config(args, {})
-            cal, head = calibrate_head(cal, folder, poses, board, cfg.robot)
+    if args.sim:
+        with tempfile.TemporaryDirectory(prefix="kerberos-calib-") as tmp:
+            summary = calibrate_sim(_sim_calib_config(args), args.dir or Path(tmp), args.out, args.pairs, board,
+                                    args.square or 0.06, _progress("hall"), _progress("corners"))
+    elif args.dir is None or args.square is None:
+        raise UserError("calibrate stereo: give DIR and --square, or --sim")
+    else:
+        cal, summary = calibrate(args.dir, board, args.square, _progress("corners"))
+        if args.poses is not None:
+            cal, head = calibrate_head(cal, args.dir, args.poses, board, _load_config(args, {}).robot,
+                                       summary["pairs_used"])
             summary.update(head)
         save_stereo_calibration(args.out, cal, {"pairs_used": summary["pairs_used"]})
     print(format_summary(summary))
@@ -490,27 +485,19 @@ def _calibrate_stereo(args) -> int:
 def _calibrate_fisheye(args) -> int:
     import tempfile
 
-    from kerberos.calib.fisheye import fit_both, format_scores, read_views
+    from kerberos.calib.fisheye import calibrate_sim, fit_and_save, format_scores
     from kerberos.io import datasets as ds
-    from kerberos.world.vision.colors import ColorTable
 
     cfg = _sim_calib_config(args)
-    table = ds.load_color_table(args.table) if args.table else ColorTable.from_hsv()
-    with tempfile.TemporaryDirectory(prefix="kerberos-calib-") as tmp:
-        folder = args.dir
-        if args.sim:
-            from kerberos.sim.calib_views import fisheye_views
-
-            folder = folder or Path(tmp)
-            fisheye_views(cfg, folder, args.views, _progress("hall"))
-        elif folder is None:
-            raise UserError("calibrate fisheye: give DIR (positions.json and images) or --sim")
-        uv, xy, _, missed = read_views(folder, cfg.robot, cfg.field, table, _progress("images"))
-    models, scores = fit_both(uv, xy, cfg.robot, cfg.field)
-    scores["ball_not_found"] = missed
-    chosen = models[args.model]
-    ds.save_fisheye_calibration(args.out, type(chosen)(chosen.kind, chosen.polar, chosen.model,
-                                                        chosen.T_robot_cam, scores))
+    table = ds.load_color_table(args.table) if args.table else None
+    if args.sim:
+        with tempfile.TemporaryDirectory(prefix="kerberos-calib-") as tmp:
+            scores = calibrate_sim(cfg, args.dir or Path(tmp), args.out, args.views, args.model, table,
+                                   _progress("hall"), _progress("images"))
+    elif args.dir is None:
+        raise UserError("calibrate fisheye: give DIR (positions.json and images) or --sim")
+    else:
+        scores = fit_and_save(cfg, args.dir, args.out, args.model, table, _progress("images"))
     print(format_scores(scores, args.model))
     _write_json(args.json, scores)
     return 0

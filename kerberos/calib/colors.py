@@ -150,14 +150,23 @@ def _sim_samples(frames, rng: np.random.Generator) -> sm.Samples:
     return s
 
 
+def sim_tables(cfg, frames: int, background_weight: float = 30.0, progress=None,
+               rng: np.random.Generator | None = None) -> tuple[sm.Samples, dict[str, ColorTable]]:
+    """The labelled pixels of ``frames`` frames of the hall under its light, and both tables built from them."""
+    from kerberos.sim.calib_views import labelled_frames
+
+    rng = np.random.default_rng(cfg.sim.seed) if rng is None else rng
+    train = _sim_samples(labelled_frames(cfg, frames, 1.0, 0, progress), rng)
+    return train, build_tables(train, background_weight)
+
+
 def run_colors_sim(args, cfg, progress, write_json) -> int:
     """``calibrate colors --sim``: calibrate on the hall's own frames under its light; score the tables on
     other frames under that light and under the hall's lamps at x0.7 and x1.3 (a 30 % light change)."""
     from kerberos.sim.calib_views import labelled_frames
 
     rng = np.random.default_rng(cfg.sim.seed)
-    train = _sim_samples(labelled_frames(cfg, args.frames, 1.0, 0, progress), rng)
-    tables = build_tables(train, args.background_weight)
+    train, tables = sim_tables(cfg, args.frames, args.background_weight, progress, rng)
     classes = list(train.pixels())
     acc = {name: {} for name in tables}
     for scale in LIGHT_SCALES:

@@ -125,6 +125,29 @@ def fit_both(uv: np.ndarray, xy: np.ndarray, robot: RobotConfig, field: FieldCon
             "opencv": FisheyeCalibration("opencv", model=model, T_robot_cam=T)}, scores
 
 
+def calibrate_sim(cfg, folder: Path, out: Path, views: int = 120, model: str = "opencv",
+                  table: ColorTable | None = None, progress=None, images_progress=None) -> dict:
+    """``calibrate fisheye --sim``: the hall places ``views`` balls and its true fisheye takes them into
+    ``folder``; both models are fitted from the images as from a real robot's; ``model`` is written to
+    ``out`` (with ``made_from``: which simulated robot). The held-back scores."""
+    from kerberos.sim.calib_views import fisheye_views, sim_source
+
+    fisheye_views(cfg, folder, views, progress)
+    return fit_and_save(cfg, folder, out, model, table, images_progress, sim_source(cfg))
+
+
+def fit_and_save(cfg, folder: Path, out: Path, model: str, table: ColorTable | None = None, progress=None,
+                 made_from: dict | None = None) -> dict:
+    """Fit both models to the views in ``folder``, write ``model`` to ``out``; the held-back scores."""
+    uv, xy, _, missed = read_views(folder, cfg.robot, cfg.field, table or ColorTable.from_hsv(), progress)
+    models, scores = fit_both(uv, xy, cfg.robot, cfg.field)
+    scores["ball_not_found"] = missed
+    chosen = models[model]
+    ds.save_fisheye_calibration(out, type(chosen)(chosen.kind, chosen.polar, chosen.model, chosen.T_robot_cam, scores),
+                                {"made_from": made_from} if made_from else None)
+    return scores
+
+
 def format_scores(s: dict, written: str) -> str:
     def f(x, pct=False):
         return "-" if x is None else (f"{100 * x:.1f}%" if pct else f"{x:.2f}")

@@ -19,7 +19,7 @@ import numpy as np
 from kerberos.io import datasets as ds
 from kerberos.world.robot import RobotConfig
 from kerberos.world.vision.calibration import (
-    StereoCalibration, board_points, board_pose, calibrate_stereo, find_corners, head_pose,
+    StereoCalibration, board_points, board_pose, calibrate_stereo, find_corners, head_pose, outlier_views,
 )
 
 Progress = Callable[[int, int, str], None]
@@ -71,6 +71,12 @@ def calibrate(folder: Path, board: tuple[int, int], square: float,
     rejected += [{"pair": n, "reason": "no partner image"} for n in unpaired]
     if not used:
         raise ds.DataError(f"{folder}: no pair shows a {board[0]}x{board[1]} chessboard in both images")
+    if len(used) > 3:
+        drop = outlier_views(obj, left, right, size)
+        rejected += [{"pair": used[i], "reason": f"corners found wrong: reprojection {e:.2f} px, median of the "
+                                                 f"pairs {m:.2f} px"} for i, e, m in drop]
+        keep = [i for i in range(len(used)) if i not in {d[0] for d in drop}]
+        obj, left, right, used = ([seq[i] for i in keep] for seq in (obj, left, right, used))
     cal = calibrate_stereo(obj, left, right, size, square)
     summary = {"rms_px": cal.rms_px, "baseline": cal.baseline, "square": square, "board": list(board),
                "image_size_px": list(size), "rms_left_px": cal.rms_left_px, "rms_right_px": cal.rms_right_px,
@@ -80,13 +86,14 @@ def calibrate(folder: Path, board: tuple[int, int], square: float,
 
 
 def calibrate_head(cal: StereoCalibration, folder: Path, poses: Path, board: tuple[int, int],
-                   robot: RobotConfig) -> tuple[StereoCalibration, dict]:
+                   robot: RobotConfig, pairs_used: list[str] | None = None) -> tuple[StereoCalibration, dict]:
     """The left camera's pose on the head, from pairs whose board stood at a known place.
 
     ``poses`` (JSON): ``{"views": [{"pair": "01", "pan_rad": ..., "T_robot_board": 4x4}]}``,
     the board's place in the robot frame (metres, the board's corner frame of
     ``board_points``) and the angle the pan board reported. The board's square must be in
-    metres. Error handling: a missing or malformed file, or no usable view, is a DataError.
+    metres. ``pairs_used``: the pairs the calibration kept (default: every pair). Error
+    handling: a missing or malformed file, or no usable view, is a DataError.
     """
     try:
         views = json.loads(Path(poses).read_text())["views"]
@@ -96,7 +103,7 @@ def calibrate_head(cal: StereoCalibration, folder: Path, poses: Path, board: tup
     pairs, _ = ds.stereo_pairs(folder)
     robot_boards, left_boards, heads, used = [], [], [], []
     for name, lp, _ in pairs:
-        if name not in views:
+        if name not in views or (pairs_used is not None and name not in pairs_used):
             continue
         corners = find_corners(ds.read_image(lp, gray=True), board)
         if corners is None:
@@ -116,6 +123,22 @@ def calibrate_head(cal: StereoCalibration, folder: Path, poses: Path, board: tup
                "head_vs_drawing_deg": float(math.degrees(np.arccos(np.clip((np.trace(d[:3, :3]) - 1) / 2, -1, 1)))),
                "head_vs_drawing_mm": float(np.linalg.norm(d[:3, 3]) * 1e3)}
     return dataclasses.replace(cal, T_head_left=T), summary
+
+
+def calibrate_sim(cfg, folder: Path, out: Path, pairs: int = 24, board: tuple[int, int] = (9, 6),
+                  square_m: float = 0.06, progress: Progress | None = None,
+                  corners_progress: Progress | None = None) -> dict:
+    """``calibrate stereo --sim``: the hall's true head takes ``pairs`` chessboard pairs at known places
+    into ``folder``; they are calibrated as a real robot's pairs are, the head's pose measured from the
+    boards' places, and written to ``out`` (with ``made_from``: which simulated robot). The summary."""
+    from kerberos.sim.calib_views import POSES_FILE, sim_source, stereo_views
+
+    stereo_views(cfg, folder, pairs, progress, board, square_m)
+    cal, summary = calibrate(folder, board, square_m, corners_progress)
+    cal, head = calibrate_head(cal, folder, Path(folder) / POSES_FILE, board, cfg.robot, summary["pairs_used"])
+    summary.update(head)
+    ds.save_stereo_calibration(out, cal, {"pairs_used": summary["pairs_used"], "made_from": sim_source(cfg)})
+    return summary
 
 
 def format_summary(s: dict) -> str:

@@ -176,10 +176,24 @@ def load_stereo_calibration(path: Path) -> StereoCalibration:
         raise DataError(f"stereo calibration {path}: {exc}") from None
 
 
-def save_fisheye_calibration(path: Path, calibration: FisheyeCalibration) -> None:
+def save_fisheye_calibration(path: Path, calibration: FisheyeCalibration, extra: dict | None = None) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(calibration.to_dict(), indent=1) + "\n")
+    path.write_text(json.dumps({**calibration.to_dict(), **(extra or {})}, indent=1) + "\n")
+
+
+def calibration_source(path: Path) -> dict:
+    """What a calibration file (JSON) says it was made from (``made_from``); {} if it says nothing.
+
+    The ``--sim`` calibrations write ``{"sim": {"robot_seed": .., "tolerances": .., "seed": ..}}``:
+    which simulated robot, in which hall. Error handling: a missing or unreadable file is a DataError.
+    """
+    path = Path(path)
+    try:
+        made = json.loads(path.read_text()).get("made_from", {})
+    except (OSError, ValueError, AttributeError) as exc:
+        raise DataError(f"calibration {path}: {getattr(exc, 'strerror', None) or exc}") from None
+    return made if isinstance(made, dict) else {}
 
 
 def load_fisheye_calibration(path: Path) -> FisheyeCalibration:

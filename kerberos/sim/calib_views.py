@@ -104,6 +104,11 @@ class Chessboard:
         return np.where(black, BLACK, WHITE), inside
 
 
+def sim_source(cfg) -> dict:
+    """``made_from`` of a calibration file from these views: which simulated robot, in which hall."""
+    return {"sim": {"robot_seed": cfg.sim.robot_seed, "tolerances": cfg.sim.tolerances, "seed": cfg.sim.seed}}
+
+
 def _hall_light(cfg):
     from kerberos.sim.light import Light
 

@@ -69,3 +69,16 @@ def test_calibrate_without_a_source_is_a_one_line_user_error(capsys):
     assert cli.main(["calibrate", "stereo", "--out", "/tmp/never.json"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all(line.startswith("kerberos: calibrate") for line in err)
+
+
+def test_a_pair_whose_corners_were_found_wrong_is_rejected_and_named(tmp_path):
+    """In the seed-2001 hall findChessboardCorners puts corners of pair 08 a few pixels off (a slanted board's
+    10 px squares): the pair's reprojection error is 7x the others'; calibrated with it, the focal length is 1 % off."""
+    out = tmp_path / "rig.json"
+    assert cli.main(["calibrate", "stereo", "--sim", "--seed", "2001", "--pairs", "10", "--out", str(out),
+                     "--json", str(tmp_path / "s.json")]) == 0
+    s = json.loads((tmp_path / "s.json").read_text())
+    assert [r["pair"] for r in s["pairs_rejected"] if r["reason"].startswith("corners found wrong")] == ["08"]
+    assert "08" not in s["pairs_used"] and s["rms_px"] < 0.15
+    body = _truth(config.load())
+    assert ds.load_stereo_calibration(out).K1[0, 0] == pytest.approx(body.left.fx_px, rel=0.003)

@@ -29,6 +29,8 @@ from kerberos.world.cameras import PinholeModel, StereoRig
 
 SUBPIX_WINDOW = (11, 11)  # half-size of cornerSubPix's search window (px), OpenCV's sample value
 SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 0.001)
+VIEW_OUTLIER_FACTOR = 4.0  # a view whose reprojection RMS is this many times the views' median ...
+VIEW_OUTLIER_MIN_PX = 0.3  # ... and above this has corners found wrong (findChessboardCorners misplaces some)
 _MATRICES = {"K1": (3, 3), "D1": (5,), "K2": (3, 3), "D2": (5,), "R": (3, 3), "T": (3,),
              "R1": (3, 3), "R2": (3, 3), "P1": (3, 4), "P2": (3, 4), "Q": (4, 4)}
 
@@ -171,6 +173,27 @@ def calibrate_stereo(object_points: list[np.ndarray], left: list[np.ndarray], ri
                                                 flags=cv2.CALIB_ZERO_DISPARITY, alpha=0)
     return StereoCalibration(tuple(image_size_px), K1, D1.ravel()[:5], K2, D2.ravel()[:5], R, T.ravel(),
                              R1, R2, P1, P2, Q, float(rms), float(rms_l), float(rms_r), float(square))
+
+
+def outlier_views(object_points: list[np.ndarray], left: list[np.ndarray], right: list[np.ndarray],
+                  image_size_px: tuple[int, int]) -> list[tuple[int, float, float]]:
+    """Views whose corners were found wrong: (index, its RMS in px, the median), worse camera first.
+
+    Each camera is calibrated from all views (``calibrateCameraExtended``); a view whose own RMS
+    reprojection error is over ``VIEW_OUTLIER_FACTOR`` times the median of the views and over
+    ``VIEW_OUTLIER_MIN_PX`` in either camera is an outlier (on a 320 x 240 camera a slanted
+    board's far squares are 10 px wide and findChessboardCorners can put a corner a few pixels
+    off, which pulls the focal length by 1 %).
+    """
+    worst: dict[int, tuple[float, float]] = {}
+    for corners in (left, right):
+        *_, per_view = cv2.calibrateCameraExtended(object_points, corners, image_size_px, None, None)
+        errors = per_view.ravel()
+        median = float(np.median(errors))
+        for i in np.flatnonzero((errors > VIEW_OUTLIER_FACTOR * median) & (errors > VIEW_OUTLIER_MIN_PX)):
+            if float(errors[i]) > worst.get(int(i), (0.0, 0.0))[0]:
+                worst[int(i)] = (float(errors[i]), median)
+    return sorted((i, e, m) for i, (e, m) in worst.items())
 
 
 def board_pose(corners: np.ndarray, board: tuple[int, int], square: float, K: np.ndarray,
