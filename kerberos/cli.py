@@ -8,6 +8,7 @@ file, a port in use, a bad endpoint) is one line naming the thing, exit code 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
 import os
@@ -167,15 +168,32 @@ def _sim(args) -> int:
     if args.log_dir:
         args.log_dir.mkdir(parents=True, exist_ok=True)
     progress = None if args.quiet else _progress_bar
+    with _team_calibration(cfg, "sim", args.quiet) as cfg:
 
-    async def play() -> int:
-        result = await run_match(cfg, shots, progress, args.log_dir, args.verbose)
-        _print_result(result, args, progress)
-        if args.report:
-            draw_report(result, cfg.field, args.report)
-        return 0
+        async def play() -> int:
+            result = await run_match(cfg, shots, progress, args.log_dir, args.verbose)
+            _print_result(result, args, progress)
+            if args.report:
+                draw_report(result, cfg.field, args.report)
+            return 0
 
-    return run_command(play)
+        return run_command(play)
+
+
+@contextlib.contextmanager
+def _team_calibration(cfg, command: str, quiet: bool = False):
+    """``cfg`` with the vision files a team has for the hall's robot and light (kerberos.sim.team_calibration);
+    what is calibrated at the start lives in a folder removed when the command ends."""
+    import tempfile
+
+    from kerberos.sim.team_calibration import for_match
+
+    def say(text: str) -> None:
+        if not quiet:
+            print(f"kerberos {command}: {text}", file=sys.stderr, flush=True)
+
+    with tempfile.TemporaryDirectory(prefix="kerberos-team-calibration-") as tmp:
+        yield for_match(cfg, Path(tmp), say)
 
 
 def _print_result(result, args, progress) -> None:
@@ -200,12 +218,13 @@ def _hall(args) -> int:
               file=sys.stderr, flush=True)
 
     progress = None if args.quiet else _progress_bar
+    with _team_calibration(cfg, "hall", args.quiet) as cfg:  # the deploy file names these files
 
-    async def play() -> int:
-        _print_result(await run_hall(cfg, shots, on_ready, progress), args, progress)
-        return 0
+        async def play() -> int:
+            _print_result(await run_hall(cfg, shots, on_ready, progress), args, progress)
+            return 0
 
-    return run_command(play)
+        return run_command(play)
 
 
 def _progress_bar(done: int, total: int, result) -> None:
@@ -354,7 +373,8 @@ def _bench_vision(args) -> int:
     if args.sim:
         from kerberos.bench import vision_sim
 
-        r = vision_sim.run(_load_config(args, {}), args.positions, max(1, args.positions // 4), _progress("frames"))
+        with _team_calibration(_load_config(args, {}), "bench vision") as cfg:
+            r = vision_sim.run(cfg, args.positions, max(1, args.positions // 4), _progress("frames"))
         print(vision_sim.format_result(r))
         if args.error_png:
             vision_sim.draw(r, args.error_png)

@@ -99,10 +99,15 @@ class SimConfig:
     tolerances: bool = True  # the hall's robot differs from the drawing by a real build's errors (sim.tolerances)
     robot_seed: int = 2001  # which build: the same robot whatever the match's seed
     light: bool = True  # the hall's light varies (brightness, colour temperature, unevenness), seeded per match
+    # what the stack is told of this robot and light (kerberos.sim.team_calibration): "auto", calibrated as a
+    # team does (the shipped files of build 2001, else calibrated at the start); "none", vision.* as they are
+    calibration: str = "auto"
 
     def __post_init__(self) -> None:
         if self.shots < 1:
             raise ConfigError(f"sim.shots must be at least 1, got {self.shots}")
+        if self.calibration not in ("auto", "none"):
+            raise ConfigError(f"sim.calibration must be 'auto' or 'none', got {self.calibration!r}")
 
 
 @dataclass(frozen=True, slots=True)
