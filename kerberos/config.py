@@ -48,7 +48,6 @@ class VisionConfig:
     fisheye_min_roundness: float = 40.0
     ring_slots: int = 4
     frame_rate_hz: float = 25.0  # the cameras' (seed 4.3.5: 25 Hz), set on real cameras at open
-    pan_latency_ms: float = 0.0  # command-to-motion latency of the pan board (measured on the robot)
     stereo_calibration: str = ""  # `kerberos calibrate stereo` file; empty: the nominal rig of RobotConfig
     color_table: str = ""  # `kerberos calibrate colors` file; empty: the default HSV table
     ball_classifier: str = ""  # `kerberos calibrate ball` file; empty: the seed's best ball blob

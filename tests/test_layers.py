@@ -65,3 +65,12 @@ def test_the_composition_root_does_not_import_the_simulator(path):
 def test_config_sits_below_the_composition_root():
     bad = _under(imports(ROOT / "config.py"), ("kerberos.actors", "kerberos.stack", "kerberos.sim", "kerberos.cli"))
     assert not bad, f"config.py imports {bad}"
+
+
+@pytest.mark.parametrize("path", sorted(p for d in ("world", "io", "actors", "stack") for p in (ROOT / d).rglob("*.py")),
+                         ids=lambda p: str(p.relative_to(ROOT)))
+def test_the_stack_reads_nothing_of_the_simulators_config(path):
+    """``cfg.sim`` is the hall's (its seeds, its latency, the true robot's build): no stack code reads it."""
+    reads = [node.lineno for node in ast.walk(ast.parse(path.read_text()))
+             if isinstance(node, ast.Attribute) and node.attr == "sim"]
+    assert not reads, f"{path.relative_to(ROOT)} reads .sim on lines {reads}"

@@ -19,7 +19,7 @@ from kerberos.io.protocol import FIRE_LEFT, FIRE_RIGHT, PeerError
 from kerberos.io.ratelog import RateLimitedLog
 from kerberos.world.drive import BaseLineDrive, Odometer
 from kerberos.world.messages import KickerState, Odometry, PanState
-from kerberos.world.pan import PanGlitchDetector
+from kerberos.world.pan import LatencyMeter, PanGlitchDetector
 from kerberos.world.planner import base_pose
 
 log = logging.getLogger(__name__)
@@ -126,6 +126,11 @@ class PanController(_BoardActor):
     The seed's stepper "sometimes returned the wrong angle" (7.1): a reported position the
     head cannot have reached since the last report is a miscount; the head is re-homed and
     the pan state says ``homing`` until it is back, so no frame is located with a wrong pan.
+
+    The board's command-to-motion latency is measured from its replies (``LatencyMeter``: each
+    status names the request whose target it took up, and when) and goes out in every pan
+    state; in realtime the time from this message to the request's write is added (in
+    lockstep the stack's time stands still while it answers a frame).
     """
 
     name = "pan"
@@ -138,6 +143,7 @@ class PanController(_BoardActor):
         r = cfg.robot
         self.glitches = PanGlitchDetector(r.pan_max_speed_radps / r.pan_rad_per_step(),
                                           r.pan_accel_radps2 / r.pan_rad_per_step())
+        self.latency = LatencyMeter()
 
     async def start(self, ctx) -> None:
         await super().start(ctx)
@@ -146,13 +152,20 @@ class PanController(_BoardActor):
     async def on_message(self, topic, msg, now_ns):
         r = self.cfg.robot
         steps = r.pan_steps(msg.target_rad)
+        host_s = 0.0
         if self.glitches.homing:
             status = await self._ask(self.board.status)
         else:
             status = await self._ask(self.board.set_target, steps, int(r.pan_max_speed_radps / r.pan_rad_per_step()))
             self._carried_out(msg)
+            if status is not None:
+                self.latency.sent(self.board.link.last_seq, status.board_time_us)
+                if self._realtime:
+                    host_s = max(0.0, (self.board.link.last_write_ns - now_ns) / 1e9)
         if status is None:
             return []
+        self.latency.report(status.target_seq, status.target_taken_us)
+        self.stats.extra["latency_ms"] = round(self.latency.latency_s * 1e3, 3)
         if self.glitches.check(status.position_steps, status.speed_sps, status.homing, status.board_time_us):
             self.stats.extra["pan_glitches"] = self.stats.extra.get("pan_glitches", 0) + 1
             self.stats.errors += 1
@@ -162,7 +175,8 @@ class PanController(_BoardActor):
         return [Out("pan_state", PanState(
             t_ns=now_ns, angle_rad=r.pan_angle(status.position_steps),
             rate_radps=status.speed_sps * r.pan_rad_per_step(), target_rad=r.pan_angle(status.target_steps),
-            commanded_rad=r.pan_angle(steps), moving=status.moving, homing=self.glitches.homing))]
+            commanded_rad=r.pan_angle(steps), moving=status.moving, homing=self.glitches.homing,
+            latency_ms=min(1000.0, (self.latency.latency_s + host_s) * 1e3)))]
 
 
 class KickerController(_BoardActor):

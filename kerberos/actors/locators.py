@@ -41,8 +41,7 @@ class StereoLocator(Actor):
             calibration=load_stereo_calibration(v.stereo_calibration) if v.stereo_calibration else None,
             classifier=load_ball_classifier(v.ball_classifier) if v.ball_classifier else None)
         self.pairer = StereoPairer.for_frame_period(v.frame_period_ns)
-        self.pan = PanTracker(c.robot.pan_home_rad, c.robot.pan_max_speed_radps, c.robot.pan_accel_radps2,
-                              c.vision.pan_latency_ms / 1e3)
+        self.pan = PanTracker(c.robot.pan_home_rad, c.robot.pan_max_speed_radps, c.robot.pan_accel_radps2)
         self.reader = RingReader(ctx.bus.robot)
 
     async def on_message(self, topic, msg, now_ns):

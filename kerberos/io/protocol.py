@@ -34,7 +34,7 @@ from typing import ClassVar, TypeVar
 SYNC = b"\xa5\x5a"
 HEADER_LEN = 5  # SYNC(2) LEN SEQ TYPE
 CRC_LEN = 2
-# Largest payload of any message is 17 bytes (WHEEL_STATUS); a tight bound means a
+# Largest payload of any message is 17 bytes (WHEEL_STATUS; PAN_STATUS 16); a tight bound means a
 # garbage "header" can hold back a good frame behind it by at most this many bytes.
 MAX_PAYLOAD = 32
 MAX_FRAME = HEADER_LEN + MAX_PAYLOAD + CRC_LEN
@@ -357,10 +357,16 @@ class HomePan(_Message):
 
 @dataclass(frozen=True, slots=True)
 class PanStatus(_Message):
-    """PAN_STATUS: where the stepper is and where it is going."""
+    """PAN_STATUS: where the stepper is and where it is going.
+
+    ``target_seq`` is the SEQ of the request (SET_PAN_TARGET or HOME_PAN) whose target the
+    board is moving to, ``target_taken_us`` the board time at which it took that target up:
+    with the board time of the reply to that request, the host measures the board's
+    command-to-motion latency on the board's own clock (``kerberos.world.pan.LatencyMeter``).
+    """
 
     TYPE: ClassVar[MsgType] = MsgType.PAN_STATUS
-    _ST: ClassVar[struct.Struct] = struct.Struct("<IhhhB")
+    _ST: ClassVar[struct.Struct] = struct.Struct("<IhhhIBB")
     _FLAGS: ClassVar[tuple[str, ...]] = ("moving", "homing")
     board_time_us: int
     position_steps: int
@@ -368,6 +374,8 @@ class PanStatus(_Message):
     speed_sps: int  # signed step rate now: the host needs it to follow the head between reports
     moving: bool
     homing: bool = False
+    target_taken_us: int = 0  # wraps as board_time_us does
+    target_seq: int = 0
 
 
 FIRE_LEFT = 0x01

@@ -82,6 +82,7 @@ class SerialLink:
                  first_seq: int | None = None, path: str = "serial") -> None:
         self.path = path
         self.last_write_ns = 0  # time.monotonic_ns() when the last request went out
+        self.last_seq: int | None = None  # the SEQ of the last request (a board may name it in its replies)
         self._reader = reader
         self._writer = writer
         self._lock = asyncio.Lock()
@@ -122,6 +123,7 @@ class SerialLink:
         async with self._lock:
             seq = self._seq
             self._seq = (seq + 1) & 0xFF
+            self.last_seq = seq
             data = encode_frame(seq, type_, payload)
             self.counters.requests += 1
             for attempt in range(retries + 1):

@@ -18,7 +18,7 @@ import os
 import threading
 import time
 import tty
-from collections import Counter
+from collections import Counter, deque
 from typing import Callable, ClassVar, ContextManager, Protocol
 
 import numpy as np
@@ -112,6 +112,7 @@ class SimBoard:
         self.rx_counts: Counter[int] = Counter()  # handled request frames per TYPE
         self.last_rx_wall_ns: int | None = None  # time.monotonic_ns() of the last frame
         self.duplicates = 0
+        self.rx_seq = 0  # SEQ of the request being handled
         self.tx_dropped_bytes = 0  # replies the slave side had no room for (no flow control)
         self.read_error: OSError | None = None
         self._handlers: dict[int, Callable[[bytes], object]] = {
@@ -185,6 +186,7 @@ class SimBoard:
             self.duplicates += 1
         else:
             self.tick(self.now_ns())  # board timers are current before any command
+            self.rx_seq = frame.seq
             self._last_request, self._last_reply = key, self._reply_to(frame)
         self._write(self._last_reply)
         self.rx_counts[frame.type] += 1
@@ -271,6 +273,10 @@ class PanBoard(SimBoard):
     Like the seed's (7.1) it sometimes loses count: with probability ``miscount_rate`` per
     SET_PAN_TARGET its step counter jumps by 20 to 60 steps, so it reports, and moves to,
     angles off by that much until a HOME_PAN run (to the home switch, at top speed) zeroes it.
+
+    Its firmware takes a target up ``latency_ns`` after the request arrived (the modelled
+    actuation latency of lockstep; none in realtime) and says so in every PAN_STATUS: the
+    request's SEQ and the board time it took the target up.
     """
 
     BOARD_ID = b"KRB-PAN"
@@ -289,6 +295,9 @@ class PanBoard(SimBoard):
         self.homing = False
         self.miscounts = 0
         self._top_sps = 0
+        # targets the firmware takes up after the latency, in order: (board time ns, SEQ); the one taken last
+        self._pending: deque[tuple[int, int]] = deque()
+        self._taken: tuple[int, int] = (0, 0)
 
     def _on_set(self, payload: bytes) -> PanStatus:
         cmd = SetPanTarget.decode(payload)
@@ -302,6 +311,7 @@ class PanBoard(SimBoard):
         if not self.homing:  # a homing run is not interrupted
             self.device.set_target_steps(cmd.target_steps - self.offset_steps, cmd.max_speed_sps,
                                          now + self.latency_ns)
+            self._pending.append((now + self.latency_ns, self.rx_seq))
         return self._status(now)
 
     def _on_home(self, payload: bytes) -> PanStatus:
@@ -309,15 +319,19 @@ class PanBoard(SimBoard):
         now = self.now_ns()
         self.homing = True
         self.device.home_pan(self._top_sps or 0x7FFF, now + self.latency_ns)
+        self._pending.append((now + self.latency_ns, self.rx_seq))
         return self._status(now)
 
     def _status(self, now_ns: int) -> PanStatus:
         position, target = self.device.position_steps(), self.device.target_steps()
         if self.homing and position == 0 == target and self.device.speed_sps() == 0:
             self.homing, self.offset_steps = False, 0  # on the home switch: count from zero
+        while self._pending and self._pending[0][0] <= now_ns:  # the firmware has taken these up
+            self._taken = self._pending.popleft()
         off = self.offset_steps
         return PanStatus(self.board_time_us(now_ns), _i16(position + off), _i16(target + off),
-                         _i16(self.device.speed_sps()), position != target, self.homing)
+                         _i16(self.device.speed_sps()), position != target, self.homing,
+                         self.board_time_us(self._taken[0]), self._taken[1])
 
 
 class KickerBoard(SimBoard):

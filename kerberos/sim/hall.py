@@ -123,14 +123,15 @@ class Hall:
     def stack_config(self):
         """The deploy config for the stack on this hall's devices (a realtime or lockstep match).
 
-        The robot is the drawing and the calibration files are the user's (``vision.*``):
-        nothing of the true robot (``self.body``) goes in.
+        The user's config with only the devices (the hall's) and the bus (its router) changed:
+        the robot is the drawing and the calibration files are the user's (``vision.*``), and
+        nothing of the hall (the true robot ``self.body``, the boards' latency ``sim.latency_ms``)
+        goes in; the stack measures the pan board's latency itself.
         """
         c = self.cfg
         return dataclasses.replace(
             c, devices=dataclasses.replace(c.devices, camera_left="sim", camera_right="sim", camera_fisheye="sim",
                                            **self.ports),
-            vision=dataclasses.replace(c.vision, pan_latency_ms=c.sim.latency_ms if self.lockstep else 0.0),
             bus=self.bus.cfg.for_child(self.endpoint))
 
     def write_deploy_file(self, path) -> None:

@@ -68,6 +68,8 @@ class Traffic:
                 self.result.situations[msg.situation] = self.result.situations.get(msg.situation, 0) + 1
             elif topic in self.states_seen:
                 self.states_seen[topic] += 1
+                if topic == "pan_state":
+                    self.result.pan_latency_ms = msg.latency_ms
             elif topic == "health":
                 self.health[msg.actor] = msg
             else:

@@ -51,6 +51,7 @@ class MatchResult:
     vision: dict = field(default_factory=dict)  # per camera: detection rate, misses, error by band (vision_stats)
     vision_points: dict = field(default_factory=dict)  # per camera: (distance, motion, relative error) of each fix
     robot_build: dict = field(default_factory=dict)  # the hall's true robot against the drawing (tolerances)
+    pan_latency_ms: float | None = None  # the pan board's latency as the stack measured it (its last pan state)
 
     def summary(self) -> dict:
         n = Counter(s.outcome for s in self.shots)
@@ -74,7 +75,7 @@ class MatchResult:
                           "velocity_mps": list(s.velocity_mps), "outcome": s.outcome, "end": s.end,
                           "on_target": s.on_target, "duration_s": round(s.duration_s, 3)} for s in self.shots],
             "health": self.health, "board_crc_errors": self.board_errors,
-            "vision": self.vision, "robot_build": self.robot_build,
+            "vision": self.vision, "robot_build": self.robot_build, "pan_latency_ms": self.pan_latency_ms,
         }
 
     def _control_loop(self) -> dict:
@@ -139,6 +140,9 @@ def format_table(s: dict) -> str:
     rows.append((f"frame-to-command latency ms p50/p99 (n={lat['n']})", f"{m(lat['p50'])} / {m(lat['p99'])}"))
     rows.append(("  measured", lat["measured"]))
     rows.append(("kicks fired / commands refused", f"{s['kicks_fired']} / {s['commands_refused']}"))
+    if s.get("pan_latency_ms") is not None:
+        lost = s.get("robot_build", {}).get("pan_lost_steps", 0)
+        rows.append(("pan latency ms as measured / steps lost", f"{s['pan_latency_ms']:.1f} / {lost}"))
     rows.append(("clock / processes", f"{s['clock']} / {'one per actor' if s['processes'] else 'one'}"))
     if s["lockstep_timeouts"]:
         rows.append(("lockstep timeouts", s["lockstep_timeouts"]))

@@ -145,7 +145,8 @@ class PanState:
     """Stereo head pan as the pan board reported it, and the target last commanded.
 
     ``target_rad`` is what the board is moving to now; ``commanded_rad`` what the
-    controller just sent, which the board may take up only after the actuation latency.
+    controller just sent, which the board takes up only after the actuation latency
+    ``latency_ms`` (measured by the controller from the board's replies).
     """
 
     t_ns: int = TIME()
@@ -155,6 +156,7 @@ class PanState:
     commanded_rad: float = ANGLE()
     moving: bool = flag()
     homing: bool = flag()  # the board lost count and drives to its home switch: angle unknown
+    latency_ms: float = rng(0.0, 1000.0, default=0.0)  # the board's command-to-motion latency, as measured
 
 
 @dataclass(frozen=True, slots=True)

@@ -3,7 +3,8 @@
 The pan board reports its position and step rate when asked; frames are taken in
 between. From the last report the head follows the firmware's motion profile
 (``kerberos.world.stepper``): towards the target the board was moving to, and after the
-actuation latency towards the target commanded last.
+actuation latency towards the target commanded last. The latency is measured from the
+board's replies (``LatencyMeter``), not assumed.
 """
 
 from __future__ import annotations
@@ -15,6 +16,46 @@ from kerberos.world.messages import PanState
 
 HISTORY = 16  # reports kept: a frame may be paired after newer reports arrived
 GLITCH_SLACK_STEPS = 4  # rounding and a step or two of timing between board and host
+LATENCY_WINDOW = 31  # latency samples the median is taken over (odd: one middle sample)
+LATENCY_MAX_S = 1.0  # a longer "latency" pairs a reply with a request of 256 SEQs before: dropped
+BOARD_CLOCK_WRAP_US = 1 << 32  # the boards' microsecond clock is a uint32
+
+
+class LatencyMeter:
+    """The pan board's command-to-motion latency, measured on the board's own clock.
+
+    Every PAN_STATUS names the request whose target the board is moving to (its SEQ) and the
+    board time it took that target up; the reply to that request carried the board time it
+    arrived. Their difference is one sample, exact to the board clock's microsecond (telling
+    it from when the reported target first equals the one commanded would be no finer than
+    the interval between two requests, 20-40 ms, and blind to a target sent twice).
+    ``latency_s`` is the median of the last ``LATENCY_WINDOW`` samples; 0 before the first.
+    """
+
+    def __init__(self, window: int = LATENCY_WINDOW) -> None:
+        self._sent: dict[int, int] = {}  # SEQ -> board time (us) of the reply to that request
+        self._samples: deque[float] = deque(maxlen=window)
+
+    def sent(self, seq: int, reply_board_time_us: int) -> None:
+        """Our request ``seq`` was answered with this board time (it arrived then)."""
+        self._sent[seq] = reply_board_time_us
+
+    def report(self, target_seq: int, target_taken_us: int) -> None:
+        """A status: the board took up the target of request ``target_seq`` at ``target_taken_us``."""
+        arrived = self._sent.pop(target_seq, None)
+        if arrived is None:  # not ours (a homing run), or already counted
+            return
+        dt = ((target_taken_us - arrived) % BOARD_CLOCK_WRAP_US) / 1e6
+        if dt <= LATENCY_MAX_S:
+            self._samples.append(dt)
+
+    @property
+    def samples(self) -> int:
+        return len(self._samples)
+
+    @property
+    def latency_s(self) -> float:
+        return float(sorted(self._samples)[len(self._samples) // 2]) if self._samples else 0.0
 
 
 class PanGlitchDetector:
@@ -28,8 +69,6 @@ class PanGlitchDetector:
     def __init__(self, max_speed_sps: float, accel_sps2: float) -> None:
         self.max_speed_sps, self.accel_sps2 = max_speed_sps, accel_sps2
         self.reset()
-
-    BOARD_CLOCK_WRAP_US = 1 << 32  # the board's microsecond clock is a uint32
 
     def reset(self) -> None:
         self._last: tuple[int, int, float] | None = None  # (board time us, position, speed)
@@ -48,7 +87,7 @@ class PanGlitchDetector:
         last, self._last = self._last, (board_time_us, position_steps, speed_sps)
         if last is None:
             return False
-        dt = ((board_time_us - last[0]) % self.BOARD_CLOCK_WRAP_US) / 1e6
+        dt = ((board_time_us - last[0]) % BOARD_CLOCK_WRAP_US) / 1e6
         reach = min(self.max_speed_sps * dt, abs(last[2]) * dt + 0.5 * self.accel_sps2 * dt * dt)
         if abs(position_steps - last[1]) > reach + GLITCH_SLACK_STEPS:
             self.homing, self._last = True, None
@@ -57,12 +96,17 @@ class PanGlitchDetector:
 
 
 class PanTracker:
-    def __init__(self, home_rad: float, max_speed_radps: float, accel_radps2: float,
-                 latency_s: float = 0.0) -> None:
+    """The head's angle at any moment, from the pan board's reports (``PanState``).
+
+    After a report the head follows the firmware's profile towards the target the board was
+    moving to, and from the report's ``latency_ms`` on (what the pan controller measured of
+    the board) towards the target commanded with it.
+    """
+
+    def __init__(self, home_rad: float, max_speed_radps: float, accel_radps2: float) -> None:
         self._states: deque[PanState] = deque(maxlen=HISTORY)
         self._home = home_rad
         self._speed, self._accel = max_speed_radps, accel_radps2
-        self._latency_s = latency_s
 
     def update(self, state: PanState) -> None:
         if not self._states or state.t_ns >= self._states[-1].t_ns:
@@ -80,7 +124,7 @@ class PanTracker:
         if s is None:
             return self._home, 0.0
         dt = max(0.0, (t_ns - s.t_ns) / 1e9)
-        first = min(dt, self._latency_s)
+        first = min(dt, s.latency_ms / 1e3)
         pos, rate = stepper.simulate(s.angle_rad, s.rate_radps, s.target_rad, first, self._speed, self._accel)
         return stepper.simulate(pos, rate, s.commanded_rad, dt - first, self._speed, self._accel)
 

@@ -70,9 +70,9 @@ class Ctx:
         return self.ports[name]
 
 
-async def _controller(actor_cls, board_cls, keeper, port_field):
+async def _controller(actor_cls, board_cls, keeper, port_field, latency_ns=0):
     master, slave = open_pty_pair()
-    board = board_cls(master, keeper, lambda: keeper.t_ns)
+    board = board_cls(master, keeper, lambda: keeper.t_ns, latency_ns)
     board.start()
     cfg = config.load(None, {f"devices.{port_field}": slave})
     actor = actor_cls(cfg)
@@ -118,6 +118,27 @@ async def test_pan_controller_reports_the_head_and_the_commanded_target():
         assert state.angle_rad == pytest.approx(r.pan_home_rad + 0.5, abs=r.pan_rad_per_step())
         assert state.commanded_rad == pytest.approx(r.pan_home_rad + 0.5, abs=r.pan_rad_per_step())
         assert not state.moving and not state.homing
+    finally:
+        await actor.stop()
+        await actor.board.close()
+        board.close()
+
+
+@pytest.mark.asyncio
+async def test_pan_controller_measures_the_boards_latency_from_its_replies():
+    keeper = SimKeeper(t0_ns=0)
+    actor, board = await _controller(PanController, PanBoard, keeper, "pan_port", latency_ns=37_000_000)
+    r = actor.cfg.robot
+    try:
+        states = []
+        for k in range(12):  # a command every 20 ms, each to a new place, as a tracking head gets them
+            t = k * 20_000_000
+            keeper.step(t)
+            cmd = PanCommand(t_ns=t, target_rad=r.pan_home_rad + 0.02 * k, **NO_CAUSE)
+            states.append((await actor.on_message("cmd_pan", cmd, t))[0].msg)
+        assert states[0].latency_ms == 0.0  # nothing taken up yet: nothing known
+        assert states[-1].latency_ms == pytest.approx(37.0, abs=0.01)  # the board's clock is in microseconds
+        assert actor.latency.samples >= 8
     finally:
         await actor.stop()
         await actor.board.close()

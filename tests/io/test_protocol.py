@@ -37,14 +37,14 @@ EXAMPLES = [
     p.SetWheelSpeeds(-32768, 32767), p.SetWheelSpeeds(1500, -1499),
     p.WheelStatus(0xFFFF_FFFF, -2**31, 2**31 - 1, -1800, 1799, True),
     p.WheelStatus(12, 3, -4, 0, 5, False),
-    p.SetPanTarget(-222, 800), p.PanStatus(99, -100, 222, -350, True), p.PanStatus(0, 5, 5, 0, False),
+    p.SetPanTarget(-222, 800), p.PanStatus(99, -100, 222, -350, True), p.PanStatus(0, 5, 5, 0, False, False, 2**32 - 1, 255),
     p.HomePan(), p.PanStatus(7, 40, 0, -800, True, True),
     p.Fire(p.FIRE_LEFT | p.FIRE_RIGHT, 1000), p.KickerStatus(1, 650, 3, True, False),
     p.KickerStatus(2, 0, 65535, False, True),
 ]
 PAYLOAD_LEN = {  # the byte tables of docs/protocol.md
     p.Ping: 0, p.GetStatus: 0, p.Nak: 2, p.SetWheelSpeeds: 4, p.WheelStatus: 17,
-    p.SetPanTarget: 4, p.HomePan: 0, p.PanStatus: 11, p.Fire: 3, p.KickerStatus: 9,
+    p.SetPanTarget: 4, p.HomePan: 0, p.PanStatus: 16, p.Fire: 3, p.KickerStatus: 9,
 }
 
 

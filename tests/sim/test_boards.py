@@ -204,9 +204,27 @@ async def test_pan_moves_to_target_and_rejects_zero_speed(rig):
     assert (status.target_steps, status.position_steps, status.moving) == (-40, 0, True)
     for _ in range(200):
         pan.step(0.001)
-    assert await host.ask(2, p.GetStatus()) == p.PanStatus(status.board_time_us, -40, -40, 0, False)
+    assert await host.ask(2, p.GetStatus()) == p.PanStatus(status.board_time_us, -40, -40, 0, False, False,
+                                                           status.board_time_us, 1)
     assert await host.ask(3, p.SetPanTarget(10, 0)) == p.Nak(p.MsgType.SET_PAN_TARGET,
                                                                p.NakReason.BAD_VALUE)
+
+
+@pytest.mark.asyncio
+async def test_pan_status_says_which_request_the_target_came_with_and_when_it_was_taken_up(rig):
+    make, clock = rig
+    _, host = make(b.PanBoard, RefPan(), latency_ns=40 * MS)
+    first = await host.ask(7, p.SetPanTarget(-40, 400))
+    assert first.target_seq != 7  # arrived, not taken up yet: the firmware waits the latency
+    clock.t_ns += 25 * MS
+    second = await host.ask(8, p.SetPanTarget(-60, 400))
+    assert second.target_seq != 7
+    clock.t_ns += 20 * MS  # 45 ms after the first: it has been taken up, the second not yet
+    s = await host.ask(9, p.GetStatus())
+    assert (s.target_seq, s.target_taken_us) == (7, first.board_time_us + 40_000)
+    clock.t_ns += 20 * MS
+    s = await host.ask(10, p.GetStatus())
+    assert (s.target_seq, s.target_taken_us) == (8, second.board_time_us + 40_000)
 
 
 @pytest.mark.asyncio

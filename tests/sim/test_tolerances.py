@@ -1,5 +1,6 @@
 """The hall's robot as built differs from the drawing; the stack is given only the drawing."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -34,13 +35,21 @@ def test_an_exact_robot_is_its_drawing():
     assert np.allclose(e.T_robot_fisheye(), ROBOT.T_robot_fisheye()) and e.pan_zero_rad == 0.0
 
 
-def test_the_stack_config_is_the_drawing_whatever_the_hall_builds():
-    cfg = config.load(None, {"bus.robot": "test_tolerances_hall"})
-    hall = Hall(cfg, lockstep=True)  # not opened: nothing is created
-    assert cfg.sim.tolerances and hall.body.robot != cfg.robot
-    stack = hall.stack_config()
-    assert stack.robot == cfg.robot and stack.vision.stereo_calibration == cfg.vision.stereo_calibration
+@pytest.mark.parametrize("lockstep", [True, False], ids=["lockstep", "realtime"])
+@pytest.mark.parametrize("over", [{}, {"sim.robot_seed": 5, "sim.latency_ms": 25.0, "sim.tolerances": False}],
+                         ids=["default", "another"])
+def test_the_hall_copies_nothing_of_itself_into_the_stack_config(lockstep, over):
+    """The user's config, every section and field, but the devices (the hall's) and the bus (its router)."""
+    cfg = config.load(None, {"bus.robot": "test_tolerances_hall", **over})
+    hall = Hall(cfg, lockstep=lockstep)  # not opened: nothing is created
     assert hall.renderer.body is hall.body and hall.keeper.body is hall.body
+    stack = hall.stack_config()
+    for f in dataclasses.fields(cfg):
+        if f.name not in ("devices", "bus"):
+            assert getattr(stack, f.name) == getattr(cfg, f.name), f.name
+    assert stack.devices.camera_left == "sim" and stack.bus.robot == cfg.bus.robot
+    if cfg.sim.tolerances:
+        assert hall.body.robot != cfg.robot  # the hall's robot is not the drawing the stack has
 
 
 def test_the_ball_wholly_inside_an_image_by_truth():
