@@ -10,6 +10,7 @@ reference that does not fit its ring (a slot it does not have, another size) is 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 from kerberos.actors.base import Actor, Out
 from kerberos.actors.rings import RingReader
@@ -18,13 +19,15 @@ from kerberos.io.datasets import (
 )
 from kerberos.world.pairing import StereoPairer
 from kerberos.world.pan import PanTracker
+from kerberos.world.pan_check import PanOffsetCheck
 from kerberos.world.vision.colors import ColorTable
 from kerberos.world.vision.locate import FisheyeBallLocator, StereoBallLocator, not_seen
 
 
 class StereoLocator(Actor):
     name = "stereo_locator"
-    consumes = (("frame", {"camera": "left"}), ("frame", {"camera": "right"}), ("pan_state", {}))
+    consumes = (("frame", {"camera": "left"}), ("frame", {"camera": "right"}), ("pan_state", {}),
+                ("ball_fisheye", {}))
     produces = ("ball_stereo",)
 
     def __init__(self, cfg) -> None:
@@ -42,11 +45,17 @@ class StereoLocator(Actor):
             classifier=load_ball_classifier(v.ball_classifier) if v.ball_classifier else None)
         self.pairer = StereoPairer.for_frame_period(v.frame_period_ns)
         self.pan = PanTracker(c.robot.pan_home_rad, c.robot.pan_max_speed_radps, c.robot.pan_accel_radps2)
+        self.lost = PanOffsetCheck(tuple(c.robot.T_robot_head(0.0)[:2, 3]))  # steps the stepper lost
         self.reader = RingReader(ctx.bus.robot)
 
     async def on_message(self, topic, msg, now_ns):
         if topic == "pan_state":
+            if msg.homing:
+                self.lost.reset()  # the board counts from its switch again
             self.pan.update(msg)
+            return []
+        if topic == "ball_fisheye":
+            self.lost.fisheye(msg)
             return []
         pair = self.pairer.add(msg)
         if pair is None:
@@ -61,11 +70,14 @@ class StereoLocator(Actor):
             self.stats.frames_torn += 1
             return []
         rate = max(abs(self.pan.rate_at(left.t_ns)), abs(self.pan.rate_at(right.t_ns)))
-        obs = self.core.locate(vl.pixels, left.t_ns, vr.pixels, right.t_ns, self.pan.angle_at(left.t_ns),
-                               self.pan.angle_at(right.t_ns), left.seq, rate)
+        off = self.lost.offset_rad
+        obs = self.core.locate(vl.pixels, left.t_ns, vr.pixels, right.t_ns, self.pan.angle_at(left.t_ns) - off,
+                               self.pan.angle_at(right.t_ns) - off, left.seq, rate)
         if not (vl.valid() and vr.valid()):
             self.stats.frames_torn += 1  # overwritten while we read it: drop the result
             return []
+        self.lost.stereo(obs, off)
+        self.stats.extra["pan_offset_deg"] = round(math.degrees(self.lost.offset_rad), 2)
         return [Out("ball_stereo", _caused_by(obs, newest))]
 
     def close(self) -> None:
