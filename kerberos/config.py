@@ -48,7 +48,6 @@ class VisionConfig:
     fisheye_min_roundness: float = 40.0
     ring_slots: int = 4
     frame_rate_hz: float = 25.0  # the cameras' (seed 4.3.5: 25 Hz), set on real cameras at open
-    pan_latency_ms: float = 0.0  # command-to-motion latency of the pan board (measured on the robot)
     stereo_calibration: str = ""  # `kerberos calibrate stereo` file; empty: the nominal rig of RobotConfig
     color_table: str = ""  # `kerberos calibrate colors` file; empty: the default HSV table
     ball_classifier: str = ""  # `kerberos calibrate ball` file; empty: the seed's best ball blob
@@ -99,10 +98,15 @@ class SimConfig:
     tolerances: bool = True  # the hall's robot differs from the drawing by a real build's errors (sim.tolerances)
     robot_seed: int = 2001  # which build: the same robot whatever the match's seed
     light: bool = True  # the hall's light varies (brightness, colour temperature, unevenness), seeded per match
+    # what the stack is told of this robot and light (kerberos.sim.team_calibration): "auto", calibrated as a
+    # team does (the shipped files of build 2001, else calibrated at the start); "none", vision.* as they are
+    calibration: str = "auto"
 
     def __post_init__(self) -> None:
         if self.shots < 1:
             raise ConfigError(f"sim.shots must be at least 1, got {self.shots}")
+        if self.calibration not in ("auto", "none"):
+            raise ConfigError(f"sim.calibration must be 'auto' or 'none', got {self.calibration!r}")
 
 
 @dataclass(frozen=True, slots=True)
