@@ -12,12 +12,13 @@ session that puts on the simulator's keys (clock, exposures).
 
 from __future__ import annotations
 
+import asyncio
 import dataclasses
 import logging
 import sys
 import threading
 import time
-
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +27,13 @@ from kerberos import config as config_mod
 from kerberos.io import credentials
 from kerberos.io.bus import Bus, free_tcp_endpoint
 from kerberos.io.frames import FrameRing, cleanup_stale, ring_name
-from kerberos.sim.boards import BoardThread, KickerBoard, PanBoard, WheelBoard, open_pty_pair
+from kerberos.sim.boards import (
+    BoardThread,
+    KickerBoard,
+    PanBoard,
+    WheelBoard,
+    open_pty_pair,
+)
 from kerberos.sim.keeper import SimKeeper
 from kerberos.sim.light import Light
 from kerberos.sim.render import Renderer
@@ -78,6 +85,8 @@ class Hall:
         self.boards: dict = {}
         self.ports: dict[str, str] = {}
         self.exposed = {cam: 0 for cam in CAMERAS}
+        # realtime: frames are rendered on a thread of their own (expose_off_loop)
+        self._render_pool = ThreadPoolExecutor(1, thread_name_prefix="sim-render")
 
     # --- life ---------------------------------------------------------------------------
 
@@ -112,6 +121,7 @@ class Hall:
 
     def close(self) -> None:
         credentials.withdraw(self.cfg.bus.robot)
+        self._render_pool.shutdown(wait=True)  # a frame being rendered is finished before its ring goes
         if self._board_thread is not None:
             self._board_thread.stop()
         for b in self.boards.values():
@@ -150,6 +160,17 @@ class Hall:
 
     def publish_clock(self, t_ns: int) -> None:
         self.bus.publish("sim_clock", SimClock(t_ns=t_ns))
+
+    async def expose_off_loop(self, cam: str, t_ns: int, stamp_ns: int | None = None) -> int:
+        """``expose`` on the hall's render thread: in realtime the stack in this process shares
+        the event loop, and rendering on it (about 10 ms a frame) held the stack's messages
+        30 ms in every 40. Cancelled, it still waits for the frame (``close`` also does)."""
+        fut = asyncio.get_running_loop().run_in_executor(self._render_pool, self.expose, cam, t_ns, stamp_ns)
+        try:
+            return await asyncio.shield(fut)
+        except asyncio.CancelledError:
+            await asyncio.wait({fut})
+            raise
 
     def expose(self, cam: str, t_ns: int, stamp_ns: int | None = None) -> int:
         """Render camera ``cam`` at the world's present moment into its sensor ring, announce it.

@@ -188,10 +188,7 @@ class MatchPlay:
         if self.hall.lockstep:
             wall = self.hall.expose(cam, t, stamp)
         else:
-            # realtime: rendering (about 10 ms a frame) off the loop, which the stack in this
-            # process shares; on it, three cameras held the stack's messages 30 ms in every 40
-            # and commands queued up to a second (docs/simulation.md)
-            wall = await asyncio.to_thread(self.hall.expose, cam, t, stamp)
+            wall = await self.hall.expose_off_loop(cam, t, stamp)
         if answer is not None and self.hall.lockstep:
             await self._barrier(answer, t, wall, counts, states_before)
 
