@@ -12,6 +12,7 @@ import json
 import logging
 import os
 import sys
+import time
 from pathlib import Path
 
 # One thread for numpy's BLAS in every process of ours, set before numpy loads: the per-frame
@@ -235,6 +236,11 @@ def _bench_parser(sub) -> None:
     pr.add_argument("--json", type=Path, help="write the figures as JSON")
     pr.add_argument("--png", type=Path, help="write error against time to impact as PNG")
     pr.add_argument("--timing-points", type=_positive_int, default=2000, help="points per cost measurement")
+    sv = what.add_parser("saves", help="the saves suite: the seed's keeper, the project's and the oracle")
+    sv.add_argument("--seed", type=int, default=1, help="seed of the suite")
+    sv.add_argument("--shots", type=_positive_int, help="play a stratified part of the suite")
+    sv.add_argument("--json", type=Path, help="write the figures as JSON")
+    sv.add_argument("--png", type=Path, metavar="DIR", help="write a PNG per class and a summary chart into DIR")
 
 
 def _bench(args) -> int:
@@ -247,7 +253,8 @@ def _bench(args) -> int:
 
         print(format_table(run(n_frames=args.frames, parts=(args.what,))))
     else:
-        return {"latency": _bench_latency, "vision": _bench_vision, "predict": _bench_predict}[args.what](args)
+        return {"latency": _bench_latency, "vision": _bench_vision, "predict": _bench_predict,
+                "saves": _bench_saves}[args.what](args)
     return 0
 
 
@@ -262,6 +269,33 @@ def _bench_predict(args) -> int:
         predict_report.write_json(result, args.json)
     if args.png:
         predict_plot.draw(result, args.png)
+    return 0
+
+
+def _bench_saves(args) -> int:
+    from kerberos.bench import saves, saves_report
+
+    done: dict[str, tuple[int, int]] = {}
+    wall0 = time.monotonic()
+
+    def progress(keeper: str, n: int, total: int) -> None:
+        done[keeper] = (n, total)
+        all_n, all_total = sum(v[0] for v in done.values()), sum(v[1] for v in done.values())
+        fill = int(30 * all_n / max(all_total, 1))
+        parts = "  ".join(f"{k} {v[0]}/{v[1]}" for k, v in done.items())
+        sys.stderr.write(f"\r[{'#' * fill}{'.' * (30 - fill)}] {parts}  {time.monotonic() - wall0:.0f} s ")
+        sys.stderr.flush()
+
+    result = saves.run(seed=args.seed, n_shots=args.shots, progress=progress)
+    sys.stderr.write("\n")
+    summary = saves_report.summary(result)
+    print(saves_report.format_table(summary))
+    if args.json:
+        saves_report.write_json(summary, args.json)
+    if args.png:
+        from kerberos.bench import saves_plot
+
+        saves_plot.draw_all(result, summary, args.png)
     return 0
 
 

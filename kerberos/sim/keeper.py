@@ -218,6 +218,10 @@ class SimKeeper:
     def pressure_bar(self) -> float:
         return self._pressure
 
+    def refill_tank(self) -> None:
+        """Fill the tank again (a bench plays each shot as a trial of its own); queued kicks keep their air."""
+        self._pressure = self._full_bar
+
     def kicks_fired(self) -> int:
         """Fire commands that opened valves (one command may fire both plates)."""
         return self._kicks

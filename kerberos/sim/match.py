@@ -53,6 +53,7 @@ class Traffic:
     def __init__(self, bus: Bus, scorer: Scorer, result: MatchResult) -> None:
         self.scorer, self.result = scorer, result
         self.decisions: dict[tuple[str, int], object] = {}  # (source, t_obs) -> Decision
+        self.last_decision = None  # the newest Decision, whichever frame it answered
         self.states_seen = {"odometry": 0, "pan_state": 0}  # controllers' answers, counted
         self.health: dict[str, object] = {}
         self.changed = asyncio.Event()
@@ -65,6 +66,7 @@ class Traffic:
             topic, _, msg = await self._inbox.get()
             if topic == "decision":
                 self.decisions[(msg.obs_source, msg.t_ns)] = msg
+                self.last_decision = msg
                 self.result.situations[msg.situation] = self.result.situations.get(msg.situation, 0) + 1
             elif topic in self.states_seen:
                 self.states_seen[topic] += 1
@@ -228,8 +230,13 @@ async def _settle_health(traffic: Traffic, cfg) -> None:
     await traffic.until(lambda: False, min(1.5, cfg.launch.health_period_s * 1.5))
 
 
-async def run_match(cfg, shots, progress=None, log_dir=None, verbose: bool = False) -> MatchResult:
-    """``kerberos sim``: the hall and the stack on it, until every shot is played."""
+async def run_match(cfg, shots, progress=None, log_dir=None, verbose: bool = False,
+                    play: Callable[..., MatchPlay] = MatchPlay) -> MatchResult:
+    """``kerberos sim``: the hall and the stack on it, until every shot is played.
+
+    ``play(hall, traffic, scorer, result, local_clock)`` makes what plays the shots (a bench
+    passes one that plays its suite).
+    """
     lockstep = cfg.launch.clock == "lockstep"
     hall = Hall(cfg, lockstep)
     result = MatchResult(clock=cfg.launch.clock, processes=cfg.launch.processes, seed=cfg.sim.seed)
@@ -246,7 +253,7 @@ async def run_match(cfg, shots, progress=None, log_dir=None, verbose: bool = Fal
             clock = make_clock(stack_cfg)
             local_clock = clock if isinstance(clock, LockstepClock) else None
             stack = LocalStack(stack_cfg, hall.bus, clock, names)
-        match = MatchPlay(hall, traffic, scorer, result, local_clock)
+        match = play(hall, traffic, scorer, result, local_clock)
         try:
             async with asyncio.TaskGroup() as tg:
                 stack_task = tg.create_task(stack.run(), name="stack")

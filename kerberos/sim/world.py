@@ -49,6 +49,8 @@ class SimWorld:
         self.events: list[BallEvent] = []
         self._kick_done = {"left": False, "right": False}
         self.board_ticks: list = []  # callables(now_ns): the boards' watchdog timers
+        self.extras: tuple[RobotBox, ...] = ()  # robots standing for one shot only (a deflector)
+        self.script = None  # a shot's script (a dribbler): ``step(world, events)`` after each ball step
 
     def place_shot(self, shot: Shot) -> None:
         """Put the ball on its spot with its velocity; the shooter stands behind it."""
@@ -62,7 +64,16 @@ class SimWorld:
 
     def park_ball(self) -> None:
         self.ball, self.in_play, self.shooter = PARKED_BALL, False, None
+        self.extras, self.script = (), None
         self.events.clear()
+
+    def stage(self, ball_xy_m: tuple[float, float], heading_rad: float,
+              extras: tuple[RobotBox, ...] = ()) -> None:
+        """Before a shot: the ball lies still on its spot, the shooter behind it, not yet in play."""
+        x, y = ball_xy_m
+        self.ball, self.in_play, self.extras = BallState(x, y, self.field.ball_radius_m), False, tuple(extras)
+        self.shooter = RobotBox(x - SHOOTER_BEHIND_M * math.cos(heading_rad),
+                                y - SHOOTER_BEHIND_M * math.sin(heading_rad), heading_rad, marker=Color.MAGENTA)
 
     def advance_to(self, t_ns: int) -> None:
         """Step physics up to ``t_ns``; ball events wait in ``take_events``."""
@@ -73,7 +84,10 @@ class SimWorld:
                 tick(self.t_ns)
             self.keeper.step(self.t_ns)
             if self.in_play:
-                self.events.extend(self._step_ball(step / 1e9))
+                events = self._step_ball(step / 1e9)
+                if self.script is not None:
+                    self.script.step(self, events)
+                self.events.extend(events)
 
     def take_events(self) -> list[BallEvent]:
         """The ball events since the last call (the referee's input)."""
@@ -106,7 +120,7 @@ class SimWorld:
         return (keeper, *others)
 
     def robots(self) -> tuple[RobotBox, ...]:
-        return self.opponents + ((self.shooter,) if self.shooter is not None else ())
+        return self.opponents + self.extras + ((self.shooter,) if self.shooter is not None else ())
 
     def scene(self) -> Scene:
         b = self.ball

@@ -26,6 +26,17 @@ class DriveConfig:
     heading_gain: float = 3.0
     lateral_gain: float = 3.0
     max_dt_s: float = 0.1  # a longer gap between commands does not mean a bigger speed step
+    # commands reach the wheels this late (frame to board, measured on the robot; the lockstep
+    # hall models 40 ms): the braking profile starts from where the commands in flight leave it
+    latency_s: float = 0.04
+    brake_margin: float = 0.8  # the braking profile asks for this share of brake_mps2: late is not past
+    resume_m: float = 0.03  # once stopped on a target, move again only when this far off (hysteresis)
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.brake_margin <= 1.0:
+            raise ValueError(f"drive.brake_margin must be in (0, 1], got {self.brake_margin}")
+        if self.latency_s < 0 or self.resume_m < self.tolerance_m:
+            raise ValueError("drive: need latency_s >= 0 and resume_m >= tolerance_m")
 
 
 @dataclass(frozen=True, slots=True)
@@ -88,6 +99,7 @@ class BaseLineDrive:
         self.robot, self.cfg = robot, cfg
         self._v_cmd = 0.0
         self._t_ns: int | None = None
+        self._holding = False  # stopped on target: stays until the target is resume_m away
 
     def wheel_speeds(self, pose: Pose, target_x_m: float, target_y_m: float, target_theta_rad: float,
                      mode: str, max_speed_mps: float, now_ns: int) -> tuple[float, float]:
@@ -101,8 +113,7 @@ class BaseLineDrive:
         along = ex * c + ey * s  # error along the drive direction
         lateral = -ex * s + ey * c  # error to the left of the drive direction
         vmax = min(max_speed_mps, self.robot.max_wheel_speed_mps)
-        v_goal = 0.0 if abs(along) < self.cfg.tolerance_m else math.copysign(
-            min(vmax, math.sqrt(2.0 * self.cfg.brake_mps2 * abs(along))), along)
+        v_goal = self._speed_goal(along, vmax)
         self._v_cmd = _approach(self._v_cmd, v_goal, self.cfg.accel_mps2 * dt)
         # steer back onto the base line while moving; hold the heading when standing
         steer = math.atan(self.cfg.lateral_gain * lateral) * (1.0 if self._v_cmd >= 0 else -1.0)
@@ -111,6 +122,18 @@ class BaseLineDrive:
         half = omega * self.robot.wheel_base_m / 2.0
         limit = self.robot.max_wheel_speed_mps
         return _clamp(self._v_cmd - half, limit), _clamp(self._v_cmd + half, limit)
+
+    def _speed_goal(self, along_m: float, vmax: float) -> float:
+        """The braking profile from where the keeper will be once the commands in flight are done."""
+        cfg = self.cfg
+        if self._holding and abs(along_m) < cfg.resume_m:
+            return 0.0
+        self._holding = False
+        ahead = along_m - self._v_cmd * cfg.latency_s
+        if abs(ahead) < cfg.tolerance_m or ahead * along_m < 0.0:
+            self._holding = abs(self._v_cmd) < cfg.tolerance_m / max(cfg.latency_s, 1e-3) + 1e-9
+            return 0.0
+        return math.copysign(min(vmax, math.sqrt(2.0 * cfg.brake_margin * cfg.brake_mps2 * abs(ahead))), ahead)
 
     def _dt(self, now_ns: int) -> float:
         dt = 0.0 if self._t_ns is None else (now_ns - self._t_ns) / 1e9

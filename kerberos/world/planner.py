@@ -21,12 +21,14 @@ from kerberos.world.robot import RobotConfig
 
 _NS = 1_000_000_000
 HEADING_RAD = math.pi / 2.0  # the keeper drives along the goal, right side to the field (6.1)
+BEHAVIOURS = ("seed", "project")
 
 
 @dataclass(frozen=True, slots=True)
 class PlannerConfig:
     """Distances in metres from our goal line and goal centre, times in seconds."""
 
+    behaviour: str = "project"  # "seed": the seed's chapter 6 as written; "project": this project's
     base_line_dist_m: float = 0.35  # the base line, this far in front of our goal line
     base_end_margin_m: float = 0.15  # half length of the base line = half goal width - this
     behind_goal_dist_m: float = 1.0  # the "far" rule aims from a point this far behind the goal
@@ -45,6 +47,8 @@ class PlannerConfig:
     pan_no_move_deg: float = 12.0  # half width of the no-move zone (6.3)
 
     def __post_init__(self) -> None:
+        if self.behaviour not in BEHAVIOURS:
+            raise ValueError(f"planner.behaviour must be one of {BEHAVIOURS}, got {self.behaviour!r}")
         for name in ("close_dist_m", "unknown_timeout_s", "kick_refire_s", "pan_no_move_deg"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"planner.{name} must be positive, got {getattr(self, name)}")

@@ -1,0 +1,178 @@
+"""``kerberos bench saves``: the saves suite played by the seed's keeper, the project's and the oracle.
+
+The suite (``kerberos.sim.suite``) is fixed by its seed; ``--shots N`` plays a stratified
+part of it. The two stack keepers play it in lockstep matches of their own, in worker
+processes (one each, with robot names of their own: these machines have two cores), the
+oracle (``kerberos.sim.oracle``, no cameras, no stack) in this process meanwhile. Each
+shot's "on target" is decided once, by a keeper-less replay, and handed to all three.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import queue
+import resource
+import time
+import traceback
+import uuid
+from typing import Callable
+
+from kerberos import config as config_mod
+from kerberos.sim.suite import build_suite, stratified
+
+STACK_KEEPERS = ("seed", "project")
+KEEPERS = (*STACK_KEEPERS, "oracle")
+POLL_S = 0.2
+STOP_GRACE_S = 5.0
+
+
+def bench_config(seed: int, keeper: str | None = None, robot: str | None = None, base=None):
+    """The config a bench match runs with: the suite's seed, no flank robots (the suite places its own)."""
+    from kerberos.sim.keepers import stack_overrides
+
+    over = {"sim.seed": seed, "sim.opponents": 0}
+    if keeper is not None:
+        over.update(stack_overrides(keeper))
+    if robot is not None:
+        over["bus.robot"] = robot
+    cfg = base if base is not None else config_mod.load(None, {})
+    data = config_mod.to_dict(cfg)
+    for dotted, value in over.items():
+        section, _, name = dotted.partition(".")
+        data[section][name] = value
+    return config_mod.build(config_mod.KerberosConfig, data, "")
+
+
+def _shot_row(rec, stats: dict | None = None) -> dict:
+    return {"index": rec.index, "cls": rec.kind, "outcome": rec.outcome, "end": rec.end,
+            "on_target": rec.on_target, "duration_s": round(rec.duration_s, 3),
+            "ball_path": [tuple(round(v, 3) for v in p[1:]) for p in rec.ball_path],
+            "keeper_path": [tuple(round(v, 3) for v in p[1:]) for p in rec.keeper_path], **(stats or {})}
+
+
+def _worker(keeper: str, seed: int, shots, on_target: dict, robot: str, out) -> None:
+    """One stack keeper's match over ``shots`` (a worker process); reports on ``out``."""
+    import asyncio
+
+    from kerberos.sim.match import run_match
+    from kerberos.sim.suite_play import SuitePlay
+    from kerberos.stack.signals import run_command
+
+    try:
+        cfg = bench_config(seed, keeper, robot)
+        plays: list[SuitePlay] = []
+
+        def make(*args):
+            plays.append(SuitePlay(*args, on_target=on_target))
+            return plays[-1]
+
+        def progress(done, total, _result):
+            out.put(("progress", keeper, done, total))
+
+        async def play() -> int:
+            t0, c0 = time.monotonic(), time.process_time()
+            result = await run_match(cfg, shots, progress, play=make)
+            summary, stats = result.summary(), plays[0].shot_stats
+            out.put(("done", keeper, {
+                "shots": [_shot_row(r, stats[shots[r.index].index]) for r in result.shots],
+                "wall_s": round(time.monotonic() - t0, 1), "cpu_s": round(time.process_time() - c0, 1),
+                "stereo": summary["stereo"], "lockstep_timeouts": summary["lockstep_timeouts"],
+                "situations": summary["situations"], "robot": robot}))
+            return 0
+
+        run_command(play)
+    except BaseException:  # noqa: BLE001 - the parent reports it
+        out.put(("error", keeper, traceback.format_exc()))
+
+
+def _oracle(seed: int, shots, on_target: dict, poll: Callable[[], None], progress) -> dict:
+    from kerberos.sim.oracle_match import play_oracle, oracle_keeper
+    from kerberos.sim.results import ShotRecord
+
+    cfg = bench_config(seed)
+    oracle = oracle_keeper(cfg)
+    rows, t0, c0 = [], time.monotonic(), time.process_time()
+    for i, shot in enumerate(shots):
+        done, on = play_oracle(cfg, shot, oracle, on_target[shot.index])
+        rec = ShotRecord(index=i, kind=shot.cls, from_m=shot.shot.from_m, velocity_mps=shot.shot.velocity_mps,
+                         on_target=on, outcome=done.outcome.result, end=done.outcome.reason,
+                         duration_s=done.outcome.duration_s, ball_path=done.ball_path, keeper_path=done.keeper_path)
+        rows.append(_shot_row(rec, {"kicks_fired": done.kicks, "plans_tried": done.plans_tried}))
+        progress("oracle", i + 1, len(shots))
+        poll()
+    return {"shots": rows, "wall_s": round(time.monotonic() - t0, 1), "cpu_s": round(time.process_time() - c0, 1)}
+
+
+def run(seed: int = 1, n_shots: int | None = None, progress: Callable[[str, int, int], None] | None = None,
+        keepers: tuple[str, ...] = KEEPERS) -> dict:
+    """Play the suite; returns what ``kerberos.bench.saves_report`` summarises."""
+    from kerberos.sim.replay import replay
+
+    wall0 = time.monotonic()
+    progress = progress or (lambda *a: None)
+    cfg = bench_config(seed)
+    suite = build_suite(seed, cfg.field)
+    shots = stratified(suite, n_shots)
+    on_target = {s.index: replay(s, cfg.field, cfg.robot, timeout_s=cfg.sim.shot_timeout_s).goal for s in shots}
+    ctx = mp.get_context("spawn")
+    out = ctx.Queue()
+    tag = uuid.uuid4().hex[:6]
+    procs = {k: ctx.Process(target=_worker, args=(k, seed, shots, on_target, f"bench_saves_{k}_{tag}", out),
+                            name=f"saves-{k}", daemon=True) for k in keepers if k in STACK_KEEPERS}
+    results: dict[str, dict] = {}
+    errors: dict[str, str] = {}
+
+    def poll(block: bool = False) -> None:
+        while True:
+            try:
+                kind, keeper, *rest = out.get(timeout=POLL_S) if block else out.get_nowait()
+            except queue.Empty:
+                return
+            if kind == "progress":
+                progress(keeper, *rest)
+            elif kind == "done":
+                results[keeper] = rest[0]
+            else:
+                errors[keeper] = rest[0]
+            block = False
+
+    try:
+        for p in procs.values():
+            p.start()
+        if "oracle" in keepers:
+            results["oracle"] = _oracle(seed, shots, on_target, poll, progress)
+        while any(k not in results and k not in errors for k in procs):
+            poll(block=True)
+            for k, p in procs.items():
+                if not p.is_alive() and k not in results and k not in errors:
+                    poll()
+                    if k not in results:
+                        errors[k] = f"worker exited with code {p.exitcode}"
+    finally:
+        _stop(procs.values(), [f"kerberos-bench_saves_{k}_{tag}-" for k in procs])
+    if errors:
+        raise RuntimeError("; ".join(f"{k}: {v.strip().splitlines()[-1]}" for k, v in errors.items()))
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return {"seed": seed, "shots": len(shots), "suite_size": len(suite), "classes": sorted({s.cls for s in shots}),
+            "per_shot_suite": [{"index": s.index, "cls": s.cls, "on_target": on_target[s.index]} for s in shots],
+            "keepers": results, "wall_s": round(time.monotonic() - wall0, 1),
+            "cpu_s_children": round(usage.ru_utime + usage.ru_stime, 1), "cores": os.cpu_count()}
+
+
+def _stop(procs, ring_prefixes) -> None:
+    """Stop the workers (SIGTERM: their cleanup runs), then remove any rings they left."""
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    deadline = time.monotonic() + STOP_GRACE_S
+    for p in procs:
+        p.join(max(0.0, deadline - time.monotonic()))
+        if p.is_alive():
+            p.kill()
+            p.join()
+    from kerberos.io.frames import cleanup_stale
+
+    for prefix in ring_prefixes:
+        cleanup_stale(prefix=prefix)
+

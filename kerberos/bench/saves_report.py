@@ -1,0 +1,135 @@
+"""The saves bench's figures: save rates per class and keeper, against the oracle; table and JSON.
+
+Every shot counts: a shot is on target when the keeper-less replay scores; save rate =
+saves / on-target shots (the referee's saves / (saves + goals)); a shot the oracle cannot
+save is **unsaveable**; "of saveable" is the share of the oracle's saves a keeper saved too.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+TARGET_OF_ORACLE = 0.95  # the project's saves / the oracle's, overall
+MAX_SIGN_CHANGES_PER_S = 1
+
+
+def _rate(num: int, den: int) -> float | None:
+    return round(num / den, 4) if den else None
+
+
+def _block(rows: list[dict], saveable: set[int]) -> dict:
+    on = [r for r in rows if r["on_target"]]
+    saves = {r["index"] for r in on if r["outcome"] == "saved"}
+    goals = sum(r["outcome"] == "goal" for r in rows)
+    return {"shots": len(rows), "on_target": len(on), "saves": len(saves), "goals": goals,
+            "save_rate": _rate(len(saves), len(on)), "saveable": len(saveable & {r["index"] for r in on}),
+            "saves_of_saveable": len(saves & saveable), "of_saveable": _rate(len(saves & saveable),
+                                                                            len(saveable & {r["index"] for r in on})),
+            "saves_unsaveable": len(saves - saveable)}
+
+
+def _stack_extras(rows: list[dict]) -> dict:
+    """Kicks and oscillation figures of a stack keeper (the oracle has neither staging nor a stack)."""
+    if not rows or "sign_changes_per_s" not in rows[0]:
+        return {"kicks_fired": sum(r.get("kicks_fired", 0) for r in rows)}
+    worst = {k: max(r["sign_changes_per_s"][k] for r in rows) for k in rows[0]["sign_changes_per_s"]}
+    over = {k: sum(r["sign_changes_per_s"][k] > MAX_SIGN_CHANGES_PER_S for r in rows) for k in worst}
+    return {"kicks_fired": sum(r["kicks_fired"] for r in rows), "kicks_hit": sum(r["kicks_hit"] for r in rows),
+            "kicks_on_stuck_ball": sum(r["kicks_on_stuck_ball"] for r in rows),
+            "stuck_balls": sum(r["stuck_s"] > 0 for r in rows),
+            "sign_changes_per_s_max": worst, "stagings_over_limit": over,
+            "staged_s_mean": round(sum(r["staged_s"] for r in rows) / len(rows), 3)}
+
+
+def summary(result: dict) -> dict:
+    """JSON-ready: ``keepers.<k>.save_rate``, ``keepers.<k>.classes.<c>.save_rate`` and the rest."""
+    keepers = result["keepers"]
+    classes = [c for c in _class_order() if c in result["classes"]]
+    oracle = keepers.get("oracle")
+    saveable = {r["index"] for r in oracle["shots"] if r["on_target"] and r["outcome"] == "saved"} if oracle else set()
+    out: dict = {"seed": result["seed"], "shots": result["shots"], "suite_size": result["suite_size"],
+                 "wall_s": result["wall_s"], "cores": result["cores"], "keepers": {}}
+    for name, data in keepers.items():
+        rows = data["shots"]
+        block = _block(rows, saveable)
+        block["classes"] = {c: _block([r for r in rows if r["cls"] == c], saveable) for c in classes}
+        block.update(_stack_extras(rows), wall_s=data["wall_s"], cpu_s=data["cpu_s"])
+        if "stereo" in data:
+            block["stereo_relative_p95"] = data["stereo"]["relative"]["p95"]
+            block["lockstep_timeouts"] = data["lockstep_timeouts"]
+        out["keepers"][name] = block
+    out["unsaveable"] = {c: sum(1 for r in (oracle or {"shots": []})["shots"]
+                                if r["cls"] == c and r["on_target"] and r["outcome"] != "saved") for c in classes}
+    out["done_when"] = _done_when(out, classes)
+    return out
+
+
+def _done_when(s: dict, classes: list[str]) -> dict:
+    k = s["keepers"]
+    if not all(n in k for n in ("seed", "project", "oracle")):
+        return {}
+    p, o, sd = k["project"], k["oracle"], k["seed"]
+    ratio = _rate(p["saves"], o["saves"])
+    beats = {c: (p["classes"][c]["saves"], sd["classes"][c]["saves"]) for c in classes}
+    return {"project_over_oracle": ratio, "met_project_over_oracle": ratio is not None and ratio >= TARGET_OF_ORACLE,
+            "project_vs_seed_saves_per_class": beats,
+            "met_project_beats_seed_every_class": all(a > b for a, b in beats.values()),
+            "project_sign_changes_per_s_max": p.get("sign_changes_per_s_max"),
+            "met_no_oscillation": all(v <= MAX_SIGN_CHANGES_PER_S for v in (p.get("sign_changes_per_s_max") or {}).values()),
+            "project_kicks_on_stuck_ball": p.get("kicks_on_stuck_ball"),
+            "met_no_kick_on_stuck_ball": p.get("kicks_on_stuck_ball") == 0}
+
+
+def _class_order() -> tuple[str, ...]:
+    from kerberos.sim.suite import CLASSES
+
+    return CLASSES
+
+
+def _cell(b: dict) -> str:
+    rate = "-" if b["save_rate"] is None else f"{b['save_rate']:.2f}"
+    share = "" if b["of_saveable"] is None else f" ({b['of_saveable']:.2f})"
+    return f"{b['saves']:>3}/{b['on_target']:<3} {rate}{share}"
+
+
+def format_table(s: dict) -> str:
+    """Saves / on target, save rate and (share of the oracle-saveable) per class and keeper."""
+    names = [n for n in ("seed", "project", "oracle") if n in s["keepers"]]
+    classes = list(next(iter(s["keepers"].values()))["classes"])
+    head = f"{'class':<12} {'unsaveable':>10}  " + "  ".join(f"{n:<22}" for n in names)
+    lines = [f"saves suite, seed {s['seed']}: {s['shots']} of {s['suite_size']} shots; "
+             "cells: saves/on target, save rate (share of the oracle's saves)", head, "-" * len(head)]
+    for c in classes:
+        lines.append(f"{c:<12} {s['unsaveable'].get(c, 0):>10}  "
+                     + "  ".join(f"{_cell(s['keepers'][n]['classes'][c]):<22}" for n in names))
+    lines.append("-" * len(head))
+    lines.append(f"{'overall':<12} {sum(s['unsaveable'].values()):>10}  "
+                 + "  ".join(f"{_cell(s['keepers'][n]):<22}" for n in names))
+    lines.append("")
+    for n in names:
+        k = s["keepers"][n]
+        extra = ""
+        if "kicks_hit" in k:
+            extra = (f"; kicks fired {k['kicks_fired']}, met the ball {k['kicks_hit']}, on a stuck ball "
+                     f"{k['kicks_on_stuck_ball']} ({k['stuck_balls']} stuck); sign changes per s on a still ball, "
+                     f"worst: {k['sign_changes_per_s_max']}; staging {k['staged_s_mean']} s")
+        lines.append(f"{n}: wall {k['wall_s']} s, cpu {k['cpu_s']} s{extra}")
+    d = s.get("done_when") or {}
+    if d:
+        lines.append("")
+        lines.append(f"project / oracle saves: {d['project_over_oracle']} (target >= {TARGET_OF_ORACLE}): "
+                     f"{'met' if d['met_project_over_oracle'] else 'not met'}")
+        worse = [c for c, (a, b) in d["project_vs_seed_saves_per_class"].items() if a <= b]
+        lines.append("project saves more than the seed in every class: "
+                     + ("met" if not worse else f"not met ({', '.join(worse)})"))
+        lines.append(f"no oscillation (<= {MAX_SIGN_CHANGES_PER_S} sign change per s): "
+                     f"{'met' if d['met_no_oscillation'] else 'not met'}; "
+                     f"no kick on a stuck ball: {'met' if d['met_no_kick_on_stuck_ball'] else 'not met'}")
+    lines.append(f"wall time {s['wall_s']} s on {s['cores']} cores")
+    return "\n".join(lines)
+
+
+def write_json(s: dict, path: Path) -> None:
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Path(path).write_text(json.dumps(s, indent=1) + "\n")

@@ -1,0 +1,135 @@
+"""Playing the saves suite on the hall with the stack (``kerberos bench saves``).
+
+Like ``MatchPlay`` (the cameras' schedule, the lockstep barrier), with three differences:
+
+- **staging**: before each shot the ball lies still on its spot, the shooter behind it,
+  until the keeper has stood still for ``STILL_S`` (at least ``STAGE_MIN_S``, at most
+  ``STAGE_MAX_S``): every shot starts from where the keeper puts itself for that ball, not
+  from wherever the last shot left it. The kickers' tank is filled again (each shot is a
+  trial of its own). A ball that is not moving is where oscillation shows: the sign
+  changes of the keeper's target, motion, heading and head are counted here;
+- the suite's shots: robots standing for one shot, a dribbler (``kerberos.sim.replay``);
+- a shot ends as soon as its outcome is certain: besides the referee's rules, once the
+  keeper has touched the ball and it moves away and would not score even without a keeper
+  (``kerberos.sim.oracle.cleared``).
+"""
+
+from __future__ import annotations
+
+import math
+
+from kerberos.sim.match import PATH_SAMPLE_NS, MatchPlay
+from kerberos.sim.oracle import EARLY_CHECK_NS, cleared, settled
+from kerberos.sim.referee import ShotReferee
+from kerberos.sim.replay import replay, start_shot
+from kerberos.sim.results import ShotRecord
+from kerberos.world.geometry import wrap_angle
+
+STAGE_MIN_S = 0.4
+STAGE_MAX_S = 3.0
+STILL_S = 0.25
+STILL_MPS = 0.03
+STILL_RADPS = 0.1
+# dead bands of the sign-change counts: smaller changes have no sign
+DEAD_BANDS = {"target": 0.01, "motion": 0.02, "heading": math.radians(1.0), "pan": math.radians(0.5)}
+
+
+class SignWatch:
+    """Sign changes of a signal with a dead band (inside it the signal has no sign)."""
+
+    def __init__(self, dead_band: float) -> None:
+        self.dead_band = dead_band
+        self._last = 0
+        self.changes: list[int] = []  # t_ns of each change
+
+    def add(self, t_ns: int, value: float) -> None:
+        sign = 0 if abs(value) <= self.dead_band else (1 if value > 0 else -1)
+        if sign and self._last and sign != self._last:
+            self.changes.append(t_ns)
+        if sign:
+            self._last = sign
+
+    def most_in_a_second(self) -> int:
+        """The most changes inside any one-second window."""
+        best, j = 0, 0
+        for i, t in enumerate(self.changes):
+            while t - self.changes[j] >= 1_000_000_000:
+                j += 1
+            best = max(best, i - j + 1)
+        return best
+
+
+class SuitePlay(MatchPlay):
+    """Plays suite shots (``kerberos.sim.suite.SuiteShot``); ``shot_stats`` holds what each did."""
+
+    def __init__(self, hall, traffic, scorer, result, local_clock=None,
+                 on_target: dict[int, bool] | None = None) -> None:
+        super().__init__(hall, traffic, scorer, result, local_clock)
+        self.on_target = dict(on_target or {})
+        self.shot_stats: dict[int, dict] = {}
+
+    async def _play_shot(self, index: int, shot) -> ShotRecord:
+        stage = await self._stage(shot)
+        rec, stats = await self._shot(index, shot)
+        self.shot_stats[shot.index] = {**stats, "staged_s": stage.pop("staged_s"), "sign_changes_per_s": stage}
+        return rec
+
+    async def _stage(self, shot) -> dict:
+        w, keeper, lock = self.world, self.hall.keeper, self.hall.world_lock
+        with lock:
+            w.stage(shot.spot_m, shot.heading_rad, shot.robots)
+            keeper.refill_tank()
+            t0 = w.t_ns
+        watches = {k: SignWatch(v) for k, v in DEAD_BANDS.items()}
+        still_since, last_pan, t = None, None, t0
+        while True:
+            await self._next_capture()
+            with lock:
+                t, (x, y, th), (vx, vy, om) = w.t_ns, keeper.pose(), keeper.velocity()
+                wheels = keeper.wheel_speeds_mps()
+            d = self.traffic.last_decision
+            if d is not None:
+                watches["target"].add(t, d.target_y_m - y)
+                if last_pan is not None:
+                    watches["pan"].add(t, d.pan_target_rad - last_pan)
+                last_pan = d.pan_target_rad
+            watches["motion"].add(t, 0.5 * (wheels[0] + wheels[1]))
+            watches["heading"].add(t, wrap_angle(th - math.pi / 2))
+            still = math.hypot(vx, vy) < STILL_MPS and abs(om) < STILL_RADPS
+            still_since = (still_since or t) if still else None
+            age = (t - t0) / 1e9
+            if age >= STAGE_MAX_S or (age >= STAGE_MIN_S and still_since and (t - still_since) / 1e9 >= STILL_S):
+                break
+        return {**{k: v.most_in_a_second() for k, v in watches.items()}, "staged_s": round((t - t0) / 1e9, 3)}
+
+    async def _shot(self, index: int, shot) -> tuple[ShotRecord, dict]:
+        w, cfg, lock, keeper = self.world, self.cfg, self.hall.world_lock, self.hall.keeper
+        on = self.on_target.get(shot.index)
+        if on is None:
+            on = replay(shot, cfg.field, cfg.robot, w.opponents, cfg.sim.shot_timeout_s).goal
+        with lock:
+            start_shot(w, shot)
+            t0, kicks0 = w.t_ns, keeper.kicks_fired()
+        ref = ShotReferee(shot.shot, t0, cfg.field, target=on, timeout_s=cfg.sim.shot_timeout_s)
+        rec = ShotRecord(index=index, kind=shot.cls, from_m=tuple(shot.shot.from_m),
+                         velocity_mps=tuple(shot.shot.velocity_mps), on_target=on)
+        outcome, next_check, hits = None, 0, 0
+        while outcome is None:
+            events = await self._next_capture()
+            hits += sum(e.kind == "kick" for e in events)
+            with lock:
+                t, ball, (kx, ky, _) = w.t_ns, w.ball, keeper.pose()
+                if not rec.ball_path or t - rec.ball_path[-1][0] >= PATH_SAMPLE_NS:
+                    rec.ball_path.append((t, ball.x_m, ball.y_m, ball.z_m))
+                    rec.keeper_path.append((t, kx, ky))
+                outcome = ref.update(t, ball, events)
+                if outcome is None and t >= next_check and settled(w, ref):
+                    outcome, next_check = cleared(w, ref), t + EARLY_CHECK_NS
+        rec.end, rec.outcome, rec.duration_s = outcome.reason, outcome.result, outcome.duration_s
+        script = w.script
+        stats = {"kicks_fired": keeper.kicks_fired() - kicks0, "kicks_hit": hits,
+                 "kicks_on_stuck_ball": script.wasted_kicks if script is not None else 0,
+                 "stuck_s": round(script.stuck_s, 3) if script is not None else 0.0}
+        with lock:
+            w.park_ball()
+        return rec, stats
