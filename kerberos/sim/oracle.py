@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 from kerberos.sim.keeper import SimKeeper
 from kerberos.sim.physics import KICK_PLATE_TOP_M, BallState
-from kerberos.sim.referee import SHOT_TIMEOUT_S, ShotOutcome, ShotReferee
+from kerberos.sim.referee import REST_SPEED_MPS, SHOT_TIMEOUT_S, ShotOutcome, ShotReferee
 from kerberos.sim.replay import PHYSICS_DT_NS, keeperless_path, scores_without_keeper, start_shot
 from kerberos.sim.world import SimWorld
 from kerberos.world.base_line import BaseLine
@@ -176,21 +176,28 @@ class OracleKeeper:
 
 
 def settled(world: SimWorld, referee: ShotReferee) -> bool:
-    """After a keeper touch the ball moves away from our goal: time to ask whether it is over."""
-    return referee.touched and world.ball.vx_mps > AWAY_MPS
+    """Time to ask whether the shot is over: after a keeper touch the ball moves away from our
+    goal, or the ball has come to rest (and no dribbler holds it)."""
+    b, script = world.ball, world.script
+    if script is not None and script.held:
+        return False
+    return (referee.touched and b.vx_mps > AWAY_MPS) or b.speed_mps() < REST_SPEED_MPS
 
 
 def cleared(world: SimWorld, referee: ShotReferee) -> ShotOutcome | None:
-    """The outcome once it is certain: the ball moving away will not score even without a keeper.
+    """The outcome once it is certain: the ball will not score even without a keeper.
 
-    (The referee's "cleared" needs the ball 1.5 m out; a bench need not wait for it.)
+    The referee waits for a cleared ball to be 1.5 m out and for a ball at rest to stay so
+    for 0.3 s; a bench need not. The outcome is called "cleared" or "stopped" as the referee
+    would have.
     """
     until = referee.t0_ns + int(referee.timeout_s * 1e9)
     if scores_without_keeper(world, until):
         return None
     b: BallState = world.ball
     result = "saved" if referee.on_target else "off_target"
-    referee.outcome = ShotOutcome(result, "cleared", world.t_ns, (world.t_ns - referee.t0_ns) * 1e-9,
+    reason = "stopped" if b.speed_mps() < REST_SPEED_MPS else "cleared"
+    referee.outcome = ShotOutcome(result, reason, world.t_ns, (world.t_ns - referee.t0_ns) * 1e-9,
                                   referee.on_target, referee.touched, b.x_m, b.y_m, b.z_m)
     return referee.outcome
 

@@ -19,7 +19,7 @@ Classes (field frame; our goal line at x = -L/2, distances in front of it):
 | lob_under | lobs meeting the keeper's front 0.25-0.55 m high (centre): under its height |
 | lob_over | lobs over the keeper's height (> 0.72 m at its base line) dropping under the bar |
 | deflected | shots off a robot standing 1-2.2 m out |
-| dribbler | a robot dribbles from 3-4 m and shoots from 1.2-2 m, or pushes the ball into the goal |
+| dribbler | a robot dribbles from 2.6-3.4 m and shoots from 1.2-2 m, or pushes the ball into the goal |
 | roller | balls rolling slowly (0.15-0.8 m/s at the line) into the goal area from 0.8-2.5 m |
 | penalty | from the spot 3 m out: ground shots and chips |
 """
@@ -243,10 +243,10 @@ def _draw_dribbler(rng, f):
         to = (line - 0.3, side * float(rng.uniform(0.3, 0.8)))
         shot = Shot((start[0], start[1], r), (0.0, 0.0, 0.0), "ground")
         return shot, (), Dribble(start, float(rng.uniform(0.8, 1.2)), push=True, to_m=to)
-    start = (float(line + rng.uniform(3.0, 4.0)), float(rng.uniform(-1.2, 1.2)))
+    start = (float(line + rng.uniform(2.6, 3.4)), float(rng.uniform(-1.2, 1.2)))
     x1, y1 = line + rng.uniform(1.2, 2.0), rng.uniform(-0.8, 0.8)
     shot = _ground(f, x1, y1, _aim(rng), rng.uniform(2.5, 5.0))
-    return shot, (), Dribble(start, float(rng.uniform(0.8, 1.4)))
+    return shot, (), Dribble(start, float(rng.uniform(1.0, 1.5)))
 
 
 def _draw_roller(rng, f):

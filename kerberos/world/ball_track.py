@@ -28,6 +28,40 @@ from kerberos.world.parabolic3d import Parabolic3DModel
 from kerberos.world.track import SlidingLinearModel, SlidingParabolicModel
 
 MODELS = ("linear", "parabolic", "parabolic3d", "kalman")
+MIN_SIGMA_M = 0.005  # a point's error is taken at least this (a calibrated locator's floor)
+UNKNOWN_VAR_MPS2 = 25.0  # velocity variance of a track too young to fit (5 m/s sigma)
+
+
+@dataclass(frozen=True, slots=True)
+class Uncertainty:
+    """Per-axis variances of the ball's position (m^2) and velocity (m^2/s^2) at a time, and
+    each axis' position-velocity covariance (m^2/s); the fit's axes are independent."""
+
+    var_m2: tuple[float, float, float]
+    var_v_m2ps2: tuple[float, float, float]
+    cov_m2ps: tuple[float, float, float]
+    points: int
+    age_s: float
+
+
+def _axis_uncertainty(ts: list[float], vs: list[float], fit: list[float], ws: list[float],
+                      t: float) -> tuple[float, float, float]:
+    """(var position, var velocity, covariance) at ``t`` of a weighted line fit of one axis.
+
+    The weights are the points' inverse variances; when the points scatter about the model
+    more than their errors say (reduced chi-square > 1: an error the locator does not know),
+    the figures grow with it.
+    """
+    n, sw = len(ts), sum(ws)
+    tm = sum(w * x for w, x in zip(ws, ts)) / sw
+    stt = sum(w * (x - tm) ** 2 for w, x in zip(ws, ts))
+    if n < 2 or stt <= 0.0:
+        return 1.0 / sw, UNKNOWN_VAR_MPS2, 0.0
+    scale = 1.0
+    if n > 2:
+        scale = max(1.0, sum(w * (v - f) ** 2 for w, v, f in zip(ws, vs, fit)) / (n - 2))
+    dt = t - tm
+    return scale * (1.0 / sw + dt * dt / stt), scale / stt, scale * dt / stt
 
 
 @dataclass(frozen=True, slots=True)
@@ -41,7 +75,13 @@ class TrackConfig:
     # two points in a row this far off, to the same side, are a rebound (the sliding fit bends
     # towards a softer one and never leaves reset_residual_m); one alone is an outlier, dropped
     suspect_residual_m: float = 0.15
-    reset_sigmas: float = 3.0  # both gates widen to this many of the point's own error sigma_m
+    # a ball lying still is suspect sooner: the first points of a kick from rest are held,
+    # not averaged into the still track (which delays the reset by frames)
+    still_suspect_residual_m: float = 0.10
+    reset_sigmas: float = 3.0  # the reset gate widens to this many of the point's own error sigma_m
+    # ... the suspect gate to this many: the stereo's sigma_m is its disparity quantisation, 13 cm
+    # at 3 m, and at 3 sigma a ball kicked from rest went unnoticed for four frames
+    suspect_sigmas: float = 1.0
     confirm_cos: float = 0.5  # "the same side": cosine between the two points' residuals
     min_std_m: float = 0.03  # the seed's not-moving check (5.2.3)
     airborne_margin_m: float = 0.10  # a point this far above rolling height is in the air
@@ -159,7 +199,7 @@ class BallTrack:
         self.cfg, self.ball_radius_m = cfg, ball_radius_m
         self._model = make_model(cfg, ball_radius_m)
         self._gate = ResidualGate(cfg.reset_residual_m, cfg.suspect_residual_m, cfg.reset_sigmas,
-                                  cfg.confirm_cos)
+                                  cfg.confirm_cos, cfg.suspect_sigmas)
         self.resets = 0
         self.clear()
 
@@ -168,6 +208,7 @@ class BallTrack:
         self._gate.clear()
         self._t_base_ns = 0
         self._last: tuple[int, float, float, float] | None = None  # newest point in the model
+        self._window: deque[tuple[float, float, float, float, float]] = deque(maxlen=self.cfg.n_points)
 
     def __len__(self) -> int:
         return len(self._model)
@@ -204,7 +245,7 @@ class BallTrack:
             px, py, pz = self.predict(t_ns)
             dz = max(z_m, self.ball_radius_m) - pz if self._model.three_d else 0.0
             residual = (x_m - px, y_m - py, dz)
-            verdict = self._gate.check(point, residual, sigma_m)
+            verdict = self._gate.check(point, residual, sigma_m, self._suspect_gate())
             if verdict.action == RESET:
                 self.clear()
                 self.resets += 1
@@ -216,11 +257,16 @@ class BallTrack:
         self._append(*point, sigma_m)
         return False
 
+    def _suspect_gate(self) -> float | None:
+        """The suspect gate for the next point: tighter while the ball lies still."""
+        return None if self._model.is_moving(self.cfg.min_std_m) else self.cfg.still_suspect_residual_m
+
     def _append(self, t_ns: int, x_m: float, y_m: float, z_m: float, sigma_m: float) -> None:
         if self._last is None:
             self._t_base_ns = t_ns
         self._model.add(self._t(t_ns), x_m, y_m, z_m, sigma_m)
         self._last = (t_ns, x_m, y_m, z_m)
+        self._window.append((self._t(t_ns), x_m, y_m, z_m, max(sigma_m, MIN_SIGMA_M)))
 
     def predict(self, t_ns: int) -> tuple[float, float, float] | None:
         """Ball centre (x, y, z) at ``t_ns``; the newest point until the track is ready."""
@@ -229,6 +275,20 @@ class BallTrack:
         if not self.ready:
             return self._last[1:]
         return self._model.position_at(self._t(t_ns))
+
+    def uncertainty(self, t_ns: int) -> Uncertainty | None:
+        """How well the track knows the ball at ``t_ns``: from a weighted line fit of each axis
+        over the track's newest points, held against the model's own fit; None without points."""
+        if self._last is None:
+            return None
+        pts = list(self._window)
+        ts = [p[0] for p in pts]
+        ws = [1.0 / p[4] ** 2 for p in pts]
+        fits = [self._model.position_at(t) for t in ts] if self.ready else [p[1:4] for p in pts]
+        t = self._t(t_ns)
+        axes = [_axis_uncertainty(ts, [p[1 + k] for p in pts], [f[k] for f in fits], ws, t) for k in range(3)]
+        return Uncertainty(tuple(a[0] for a in axes), tuple(a[1] for a in axes), tuple(a[2] for a in axes),
+                           len(pts), max(0.0, (t_ns - self._t_base_ns) * 1e-9))
 
     def velocity(self) -> tuple[float, float, float]:
         """(vx, vy, vz) in m/s at the newest point; zeros until the track is ready."""

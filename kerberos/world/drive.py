@@ -21,6 +21,9 @@ class DriveConfig:
     """How the drive controller moves the keeper; the speed limit comes with each command."""
 
     accel_mps2: float = 2.8  # ramp below the grip limit so the wheels do not slip
+    # "fast" (a shot is coming, seed 6.1 case 3: "as fast as possible"): up to just under the
+    # grip (3.2 m/s^2 in the simulated hall); odometry stays good, the margin is smaller
+    fast_accel_mps2: float = 3.1
     brake_mps2: float = 2.8
     tolerance_m: float = 0.01
     heading_gain: float = 3.0
@@ -114,7 +117,8 @@ class BaseLineDrive:
         lateral = -ex * s + ey * c  # error to the left of the drive direction
         vmax = min(max_speed_mps, self.robot.max_wheel_speed_mps)
         v_goal = self._speed_goal(along, vmax)
-        self._v_cmd = _approach(self._v_cmd, v_goal, self.cfg.accel_mps2 * dt)
+        accel = self.cfg.fast_accel_mps2 if mode == "fast" else self.cfg.accel_mps2
+        self._v_cmd = _approach(self._v_cmd, v_goal, accel * dt)
         # steer back onto the base line while moving; hold the heading when standing
         steer = math.atan(self.cfg.lateral_gain * lateral) * (1.0 if self._v_cmd >= 0 else -1.0)
         steer *= min(1.0, abs(self._v_cmd) / 0.3)

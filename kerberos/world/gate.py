@@ -11,8 +11,9 @@ the point's time and says what to do with it:
 A point further off than ``reset_residual_m`` resets at once (a kick). One further off than
 ``suspect_residual_m`` is held; a second suspect point in a row resets (a rebound the
 sliding fit would bend towards) only if both lie off the track to the same side, so that
-two independent outliers in a row, which scatter in all directions, do not. Both gates
-widen to ``reset_sigmas`` times the point's own measurement error.
+two independent outliers in a row, which scatter in all directions, do not. The reset gate
+widens to ``reset_sigmas`` times the point's own measurement error, the suspect gate to
+``suspect_sigmas`` times it (a held point costs nothing but a frame if it was an outlier).
 """
 
 from __future__ import annotations
@@ -39,12 +40,13 @@ class ResidualGate:
     """Two-in-a-row residual gate in metres and in sigmas of the point's own error."""
 
     def __init__(self, reset_residual_m: float = 0.5, suspect_residual_m: float = 0.15,
-                 reset_sigmas: float = 3.0, confirm_cos: float = 0.5) -> None:
+                 reset_sigmas: float = 3.0, confirm_cos: float = 0.5, suspect_sigmas: float | None = None) -> None:
         if not 0.0 < suspect_residual_m <= reset_residual_m:
             raise ValueError("need 0 < suspect_residual_m <= reset_residual_m, got "
                              f"{suspect_residual_m} and {reset_residual_m}")
         self.reset_residual_m, self.suspect_residual_m = reset_residual_m, suspect_residual_m
         self.reset_sigmas, self.confirm_cos = reset_sigmas, confirm_cos
+        self.suspect_sigmas = reset_sigmas if suspect_sigmas is None else suspect_sigmas
         self.clear()
 
     def clear(self) -> None:
@@ -55,15 +57,21 @@ class ResidualGate:
         """The suspect point held back, if any."""
         return self._pending[0] if self._pending else None
 
-    def check(self, point: Point, residual: Residual, sigma_m: float = 0.0) -> Verdict:
-        """The verdict on ``point`` whose offset from the track's prediction is ``residual``."""
+    def check(self, point: Point, residual: Residual, sigma_m: float = 0.0,
+              suspect_m: float | None = None) -> Verdict:
+        """The verdict on ``point`` whose offset from the track's prediction is ``residual``.
+
+        ``sigma_m``: the point's error (and the prediction's, when the caller knows it);
+        ``suspect_m``: this point's suspect gate instead of ``suspect_residual_m``.
+        """
         r = math.sqrt(residual[0] ** 2 + residual[1] ** 2 + residual[2] ** 2)
         widen = self.reset_sigmas * sigma_m
+        suspect = self.suspect_residual_m if suspect_m is None else min(suspect_m, self.reset_residual_m)
         pending, self._pending = self._pending, None
         agrees = pending is not None and self._same_side(pending[1], residual)
         if r > max(self.reset_residual_m, widen):
             return Verdict(RESET, r, (pending[0], point) if agrees else (point,))
-        if r > max(self.suspect_residual_m, widen):
+        if r > max(suspect, self.suspect_sigmas * sigma_m):
             if agrees:
                 return Verdict(RESET, r, (pending[0], point))
             self._pending = (point, residual)

@@ -54,6 +54,14 @@ def SEQ():  # noqa: N802
     return rng(0, _T_MAX)
 
 
+def VAR_M2():  # noqa: N802 - a variance (m^2, m^2/s^2), 0 when unknown
+    return rng(0.0, 1e4, default=0.0)
+
+
+def COV():  # noqa: N802 - a covariance (m^2/s)
+    return rng(-1e4, 1e4, default=0.0)
+
+
 CAMERAS = ("left", "right", "fisheye")
 
 
@@ -186,6 +194,20 @@ class WorldState:
     cause_camera: str = CAUSE_CAMERA()  # the newest frame behind the observation this state is for
     cause_seq: int = SEQ()
     cause_t_ns: int = TIME()
+    # the ball's uncertainty at t_ns (seed 5.2's fit, per axis: the axes of its fits are
+    # independent): variances of position and velocity and their covariance, and how long
+    # the present track has been followed (it restarts at a kick or rebound) with how many points
+    ball_var_x_m2: float = VAR_M2()
+    ball_var_y_m2: float = VAR_M2()
+    ball_var_z_m2: float = VAR_M2()
+    ball_var_vx_m2ps2: float = VAR_M2()
+    ball_var_vy_m2ps2: float = VAR_M2()
+    ball_var_vz_m2ps2: float = VAR_M2()
+    ball_cov_x_vx_m2ps: float = COV()
+    ball_cov_y_vy_m2ps: float = COV()
+    ball_cov_z_vz_m2ps: float = COV()
+    ball_track_age_s: float = rng(0.0, 1e6, default=0.0)
+    ball_track_points: int = rng(0, 1_000_000, default=0)
 
 
 # --- decisions and commands -------------------------------------------------------------
@@ -197,7 +219,7 @@ class Decision:
     t_ns: int = TIME()
     obs_source: str = choice("stereo", "fisheye", "none")
     obs_frame_seq: int = SEQ()
-    situation: str = choice("unknown", "far", "close", "behind", "idle")
+    situation: str = choice("unknown", "far", "close", "behind", "stuck", "shot", "idle")
     target_x_m: float = POS()
     target_y_m: float = POS()
     intercept_t_s: float = rng(-1.0, 1000.0)

@@ -231,6 +231,7 @@ class RPS:
         else:
             source, xyz = "none", ball.xyz_m  # the last known position, for the logs
         vel = ball.track.velocity() if valid else (0.0, 0.0, 0.0)
+        unc = _uncertainty_fields(ball.track.uncertainty(t_ns) if valid else None)
         x, y, th = self.me.pose_at(t_ns)
         return WorldState(
             t_ns=t_ns, obs_source=obs_source, obs_frame_seq=obs_seq,
@@ -243,4 +244,19 @@ class RPS:
             ball_ttl_s=_clamp(ball.ttl_s(now_ns), 100.0), ball_age_s=min(ball.age_s(now_ns), 1e6),
             self_x_m=_clamp(x, _POS_LIMIT), self_y_m=_clamp(y, _POS_LIMIT), self_theta_rad=th,
             self_v_mps=_clamp(self.me.v_mps, _VEL_LIMIT), pan_rad=float(self.pan_rad),
-            cause_camera=cause[0], cause_seq=cause[1], cause_t_ns=cause[2])
+            cause_camera=cause[0], cause_seq=cause[1], cause_t_ns=cause[2], **unc)
+
+
+_VAR_LIMIT = 1e4  # WorldState variance range
+
+
+def _uncertainty_fields(u) -> dict:
+    """WorldState's uncertainty fields of a track's ``Uncertainty`` (zeros when there is none)."""
+    if u is None:
+        return {}
+    var = [min(max(v, 0.0), _VAR_LIMIT) for v in (*u.var_m2, *u.var_v_m2ps2)]
+    cov = [_clamp(c, _VAR_LIMIT) for c in u.cov_m2ps]
+    return dict(ball_var_x_m2=var[0], ball_var_y_m2=var[1], ball_var_z_m2=var[2], ball_var_vx_m2ps2=var[3],
+                ball_var_vy_m2ps2=var[4], ball_var_vz_m2ps2=var[5], ball_cov_x_vx_m2ps=cov[0],
+                ball_cov_y_vy_m2ps=cov[1], ball_cov_z_vz_m2ps=cov[2], ball_track_age_s=min(u.age_s, 1e6),
+                ball_track_points=u.points)

@@ -30,7 +30,8 @@ def _simulate(drive, pose, target_y, mode, steps=200, dt_ns=20_000_000):
     for _ in range(steps):
         left, right = drive.wheel_speeds(pose, -4.15, target_y, math.pi / 2, mode, SPEED[mode], t)
         v_new = (left + right) / 2
-        assert abs(v_new - v) <= DriveConfig().accel_mps2 * dt_ns / 1e9 + 1e-9  # ramp held
+        accel = DriveConfig().fast_accel_mps2 if mode == "fast" else DriveConfig().accel_mps2
+        assert abs(v_new - v) <= accel * dt_ns / 1e9 + 1e-9  # ramp held
         v = v_new
         omega = (right - left) / R.wheel_base_m
         th = pose.theta_rad + omega * dt_ns / 1e9

@@ -1,4 +1,4 @@
-"""The decision module (seed ch. 6): situations, kickers, the stereo head's no-move zone."""
+"""The seed's decision module as written (ch. 6): situations, kickers, the stereo head's no-move zone."""
 
 import math
 
@@ -31,7 +31,7 @@ def ws(t_ns=T0, ball=None, v=(0.0, 0.0), moving=None, me=(BASE_X, 0.0), pan=-mat
 
 
 def planner(**cfg):
-    return Planner(FIELD, ROBOT, PlannerConfig(**cfg))
+    return Planner(FIELD, ROBOT, PlannerConfig(behaviour="seed", **cfg))
 
 
 def test_the_table_ends_with_a_catch_all():

@@ -196,9 +196,19 @@ def test_a_single_outlier_is_dropped():
 def test_the_gate_widens_with_the_observations_own_error():
     track = BallTrack()
     now, _ = _shot(track, 10, speed=0.0, noise=0.0)
+    # 0.6 m off at sigma 0.3: under 3 sigma, no reset; over 1 sigma, suspect (held back)
     assert not track.add(now + 33_000_000, -0.5 + 0.6, 1.0, 0.11, sigma_m=0.3)
-    assert track.last_t_ns == now + 33_000_000  # taken into the models, not held back
+    assert track.last_t_ns == now and track.resets == 0
+    assert not track.add(now + 40_000_000, -0.5 + 0.25, 1.0, 0.11, sigma_m=0.3)  # within 1 sigma
+    assert track.last_t_ns == now + 40_000_000  # taken into the models
     assert track.add(now + 66_000_000, -0.5 + 1.0, 1.0, 0.11, sigma_m=0.05)
+
+
+def test_a_ball_kicked_from_rest_resets_the_track_by_its_third_frame():
+    track = BallTrack()
+    now, _ = _shot(track, 10, speed=0.0, noise=0.0)
+    moved = [track.add(now + k * 20_000_000, -0.5 - 0.1 * k, 1.0, 0.11, sigma_m=0.1) for k in (1, 2, 3)]
+    assert moved == [False, False, True]
 
 
 def test_older_points_are_ignored():
