@@ -69,6 +69,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--scenario", type=Path, help='JSON file {"shots": [{"from_m": [..], "velocity_mps": [..]}]}')
     s.add_argument("--report", type=Path, help="write a PNG of the field with shot and keeper paths")
     s.add_argument("--log-dir", type=Path, help="actor process logs (with --processes)")
+    s.add_argument("--keeper", choices=("seed", "project", "oracle"), default="project",
+                   help="who keeps: the stack with the seed's decisions or the project's, or the simulator's oracle")
     _bus_flags(s)
     r = sub.add_parser("run", help="run the robot stack (the daemon's command)")
     r.add_argument("--processes", action="store_true", help="one process per actor (also: launch.processes)")
@@ -140,14 +142,20 @@ def _sim(args) -> int:
     from kerberos.sim.match import run_match
     from kerberos.sim.results import draw_report
 
+    from kerberos.sim.keepers import stack_overrides
+
     extra = {"launch.clock": args.clock} if args.clock else {}
     if args.processes:
         extra["launch.processes"] = True
+    if args.keeper != "oracle":
+        extra.update(stack_overrides(args.keeper))
     cfg = _match_config(args, extra)
     shots = _shots(args, cfg)
     if args.log_dir:
         args.log_dir.mkdir(parents=True, exist_ok=True)
     progress = None if args.quiet else _progress_bar
+    if args.keeper == "oracle":
+        return _sim_oracle(args, cfg, shots, progress)
 
     async def play() -> int:
         result = await run_match(cfg, shots, progress, args.log_dir, args.verbose)
@@ -157,6 +165,20 @@ def _sim(args) -> int:
         return 0
 
     return run_command(play)
+
+
+def _sim_oracle(args, cfg, shots, progress) -> int:
+    """``kerberos sim --keeper oracle``: the oracle plays the shots; no stack, no cameras."""
+    from kerberos.sim.oracle_match import run_oracle
+    from kerberos.sim.results import draw_report
+
+    if args.processes or args.clock == "realtime":
+        raise UserError("--keeper oracle plays without a stack: --processes and --clock realtime do not apply")
+    result = run_oracle(cfg, shots, progress)
+    _print_result(result, args, progress)
+    if args.report:
+        draw_report(result, cfg.field, args.report)
+    return 0
 
 
 def _print_result(result, args, progress) -> None:

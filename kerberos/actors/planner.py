@@ -13,7 +13,7 @@ class PlannerActor(Actor):
 
     def __init__(self, cfg) -> None:
         super().__init__(cfg)
-        self.core = Planner(cfg.field, cfg.robot, cfg.planner)
+        self.core = Planner(cfg.field, cfg.robot, cfg.planner, cfg.rps.track.min_points)
 
     async def on_message(self, topic, msg, now_ns):
         out = self.core.decide(msg, now_ns)

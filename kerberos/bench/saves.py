@@ -44,8 +44,8 @@ def bench_config(seed: int, keeper: str | None = None, robot: str | None = None,
     return config_mod.build(config_mod.KerberosConfig, data, "")
 
 
-def _shot_row(rec, stats: dict | None = None) -> dict:
-    return {"index": rec.index, "cls": rec.kind, "outcome": rec.outcome, "end": rec.end,
+def _shot_row(rec, suite_index: int, stats: dict | None = None) -> dict:
+    return {"index": suite_index, "cls": rec.kind, "outcome": rec.outcome, "end": rec.end,
             "on_target": rec.on_target, "duration_s": round(rec.duration_s, 3),
             "ball_path": [tuple(round(v, 3) for v in p[1:]) for p in rec.ball_path],
             "keeper_path": [tuple(round(v, 3) for v in p[1:]) for p in rec.keeper_path], **(stats or {})}
@@ -75,7 +75,7 @@ def _worker(keeper: str, seed: int, shots, on_target: dict, robot: str, out) -> 
             result = await run_match(cfg, shots, progress, play=make)
             summary, stats = result.summary(), plays[0].shot_stats
             out.put(("done", keeper, {
-                "shots": [_shot_row(r, stats[shots[r.index].index]) for r in result.shots],
+                "shots": [_shot_row(r, shots[r.index].index, stats[shots[r.index].index]) for r in result.shots],
                 "wall_s": round(time.monotonic() - t0, 1), "cpu_s": round(time.process_time() - c0, 1),
                 "stereo": summary["stereo"], "lockstep_timeouts": summary["lockstep_timeouts"],
                 "situations": summary["situations"], "robot": robot}))
@@ -98,7 +98,7 @@ def _oracle(seed: int, shots, on_target: dict, poll: Callable[[], None], progres
         rec = ShotRecord(index=i, kind=shot.cls, from_m=shot.shot.from_m, velocity_mps=shot.shot.velocity_mps,
                          on_target=on, outcome=done.outcome.result, end=done.outcome.reason,
                          duration_s=done.outcome.duration_s, ball_path=done.ball_path, keeper_path=done.keeper_path)
-        rows.append(_shot_row(rec, {"kicks_fired": done.kicks, "plans_tried": done.plans_tried}))
+        rows.append(_shot_row(rec, shot.index, {"kicks_fired": done.kicks, "plans_tried": done.plans_tried}))
         progress("oracle", i + 1, len(shots))
         poll()
     return {"shots": rows, "wall_s": round(time.monotonic() - t0, 1), "cpu_s": round(time.process_time() - c0, 1)}

@@ -34,7 +34,7 @@ def _stack_extras(rows: list[dict]) -> dict:
     if not rows or "sign_changes_per_s" not in rows[0]:
         return {"kicks_fired": sum(r.get("kicks_fired", 0) for r in rows)}
     worst = {k: max(r["sign_changes_per_s"][k] for r in rows) for k in rows[0]["sign_changes_per_s"]}
-    over = {k: sum(r["sign_changes_per_s"][k] > MAX_SIGN_CHANGES_PER_S for r in rows) for k in worst}
+    over = {k: [r["index"] for r in rows if r["sign_changes_per_s"][k] > MAX_SIGN_CHANGES_PER_S] for k in worst}
     return {"kicks_fired": sum(r["kicks_fired"] for r in rows), "kicks_hit": sum(r["kicks_hit"] for r in rows),
             "kicks_on_stuck_ball": sum(r["kicks_on_stuck_ball"] for r in rows),
             "stuck_balls": sum(r["stuck_s"] > 0 for r in rows),
@@ -61,6 +61,10 @@ def summary(result: dict) -> dict:
         out["keepers"][name] = block
     out["unsaveable"] = {c: sum(1 for r in (oracle or {"shots": []})["shots"]
                                 if r["cls"] == c and r["on_target"] and r["outcome"] != "saved") for c in classes}
+    by_keeper = {name: {r["index"]: r for r in data["shots"]} for name, data in keepers.items()}
+    out["per_shot"] = [{"index": s["index"], "cls": s["cls"], "on_target": s["on_target"],
+                        **{name: f"{rows[s['index']]['outcome']}/{rows[s['index']]['end']}"
+                           for name, rows in by_keeper.items()}} for s in result["per_shot_suite"]]
     out["done_when"] = _done_when(out, classes)
     return out
 

@@ -38,11 +38,13 @@ BRAKE_MPS2 = 2.9  # the stop profile, under the floor's grip (3.2 m/s^2) so that
 HEADING_GAIN = 4.0
 STOP_TOLERANCE_M = 0.004
 PATH_HORIZON_S = 4.0
-COVER_MARGIN_M = 0.2  # a target this much short of the ball's y, towards the keeper: less to travel
+COVER_OFFSETS_M = (-0.1, 0.0, 0.1, 0.2, 0.3)  # targets this much short of the ball's y (towards the keeper)
+KICK_PLANS = 4
 KICK_MS = 100
 PATH_SAMPLE_NS = 40_000_000
 EARLY_CHECK_NS = 50_000_000  # the "outcome is certain" replay runs at most this often
 AWAY_MPS = 0.1
+RANK = {"goal": 0, "off_target": 1, "saved": 2}
 
 
 @dataclass(frozen=True, slots=True)
@@ -113,7 +115,13 @@ class OracleKeeper:
     # --- the shot -------------------------------------------------------------------------
 
     def plans(self, world: SimWorld) -> list[Plan]:
-        """The plans worth trying, from where the ball would go without a keeper."""
+        """The plans worth trying, from where the ball would go without a keeper.
+
+        Targets put the body's centre at, and up to ``COVER_OFFSETS_M`` short of (or a little
+        past), the ball's y where it passes through the band the body covers: at its entry,
+        a third, two thirds and its exit; the shortest travel first. Each is tried braking,
+        the nearest ``KICK_PLANS`` with the kickers too, the nearest two also rushed through.
+        """
         kx, ky, _ = world.keeper.pose()
         r, half = self.field.ball_radius_m, self.robot.body_width_m / 2
         band = [p for p in keeperless_path(world, PATH_HORIZON_S)
@@ -121,14 +129,14 @@ class OracleKeeper:
         plans = [Plan(None)]
         if not band:
             return plans
-        targets: list[float] = []
-        for _, _, by, _ in (band[0], band[len(band) // 2]):
-            toward = math.copysign(COVER_MARGIN_M, ky - by)
-            targets += [by, by + toward]
-        for y in dict.fromkeys(round(t, 4) for t in targets):
-            plans += [Plan(y), Plan(y, kick=True)]
-        for y in dict.fromkeys(round(t, 4) for t in targets[:2]):
-            plans.append(Plan(y + math.copysign(2.0, y - ky), brake=False))
+        targets: set[float] = set()
+        for _, _, by, _ in (band[round(f * (len(band) - 1))] for f in (0.0, 1 / 3, 2 / 3, 1.0)):
+            toward = 1.0 if ky >= by else -1.0
+            targets.update(round(by + toward * off, 2) for off in COVER_OFFSETS_M)
+        near = sorted(targets, key=lambda y: abs(y - ky))
+        plans += [Plan(y) for y in near]
+        plans += [Plan(y, kick=True) for y in near[:KICK_PLANS]]
+        plans += [Plan(y + math.copysign(2.0, y - ky), brake=False) for y in near[:2]]
         return plans
 
     def run_plan(self, world: SimWorld, referee: ShotReferee, plan: Plan,
@@ -153,16 +161,38 @@ class OracleKeeper:
         return shot
 
     def play(self, world: SimWorld, shot, on_target: bool, timeout_s: float = SHOT_TIMEOUT_S) -> OracleShot:
-        """The whole suite shot ``shot`` on ``world``, whose ball lies staged on its spot."""
+        """The whole suite shot ``shot`` on ``world``, whose ball lies staged on its spot.
+
+        While a dribbler carries the ball the oracle knows only where it is: it either follows
+        it on the bisector or stands where it is; both are played (on copies of the world,
+        which stays as it was before the shot) and the better kept.
+        """
         referee = ShotReferee(shot.shot, world.t_ns, self.field, target=on_target, timeout_s=timeout_s)
         start_shot(world, shot)
+        if world.script is None or world.script.push:
+            return self._shot(world, referee)
+        best = None
+        for follow in (True, False):
+            fork, ref = copy.deepcopy(world, {id(world.board_ticks): []}), copy.deepcopy(referee)
+            done = self._dribble(fork, ref, follow) or self._shot(fork, ref)
+            if best is None or RANK[done.outcome.result] > RANK[best.outcome.result]:
+                best = done
+        return best
+
+    def _dribble(self, world: SimWorld, referee: ShotReferee, follow: bool) -> OracleShot | None:
+        """Until the dribbler shoots: on the bisector of the ball (``follow``) or standing."""
         script = world.script
-        while script is not None and script.held and not script.push:  # the dribble: follow the ball
+        while script.held:
             b = world.ball
-            self.drive(world, self.line.bisector_y(b.x_m, b.y_m, self.field.half_goal_width_m))
+            y = self.line.bisector_y(b.x_m, b.y_m, self.field.half_goal_width_m) if follow else None
+            self.drive(world, y)
             world.advance_to(world.t_ns + PHYSICS_DT_NS)
             if referee.update(world.t_ns, world.ball, world.take_events()) is not None:
                 return OracleShot(referee.outcome, Plan(None), referee.outcome.result == "saved", 0)
+        return None
+
+    def _shot(self, world: SimWorld, referee: ShotReferee) -> OracleShot:
+        """The shot has been taken: try the plans in copies, play the first that saves."""
         plans = self.plans(world)
         memo = {id(world.board_ticks): []}
         for i, plan in enumerate(plans):

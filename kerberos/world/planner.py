@@ -44,7 +44,6 @@ from kerberos.world.robot import RobotConfig
 _NS = 1_000_000_000
 HEADING_RAD = math.pi / 2.0  # the keeper drives along the goal, right side to the field (6.1)
 BEHAVIOURS = ("seed", "project")
-MIN_FIT_POINTS = 3  # a track with fewer points has no velocity yet (rps.track.min_points)
 PAN_MODES = ("smooth", "no_move_zone")
 
 
@@ -258,7 +257,10 @@ class _Target:
 class Planner:
     """Decisions for one world state at a time; keeps the situation, its targets, the last kick."""
 
-    def __init__(self, field_cfg: FieldConfig, robot: RobotConfig, cfg: PlannerConfig = PlannerConfig()) -> None:
+    def __init__(self, field_cfg: FieldConfig, robot: RobotConfig, cfg: PlannerConfig = PlannerConfig(),
+                 min_fit_points: int = 3) -> None:
+        """``min_fit_points``: a track with fewer points has no velocity yet (``rps.track.min_points``)."""
+        self.min_fit_points = min_fit_points
         self.field, self.robot, self.cfg = field_cfg, robot, cfg
         self.project = cfg.behaviour == "project"
         self.table = TABLES[cfg.behaviour]
@@ -333,7 +335,7 @@ class Planner:
                     gap_m=self._gap(bx, by, state), shot=shot, shot_in_s=shot_in,
                     sigma_vx=math.sqrt(state.ball_var_vx_m2ps2),
                     sigma_v=math.sqrt(state.ball_var_vx_m2ps2 + state.ball_var_vy_m2ps2),
-                    young=state.ball_valid and state.ball_track_points < MIN_FIT_POINTS,
+                    young=state.ball_valid and state.ball_track_points < self.min_fit_points,
                     half_goal_m=self.field.half_goal_width_m, goal_height_m=self.field.goal_height_m)
 
     def _gap(self, bx: float, by: float, state: WorldState) -> float:
