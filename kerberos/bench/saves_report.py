@@ -39,7 +39,10 @@ def _stack_extras(rows: list[dict]) -> dict:
             "kicks_on_stuck_ball": sum(r["kicks_on_stuck_ball"] for r in rows),
             "stuck_balls": sum(r["stuck_s"] > 0 for r in rows),
             "sign_changes_per_s_max": worst, "stagings_over_limit": over,
-            "staged_s_mean": round(sum(r["staged_s"] for r in rows) / len(rows), 3)}
+            "staged_s_mean": round(sum(r["staged_s"] for r in rows) / len(rows), 3),
+            "odometry_error_m_max": max((r.get("odometry_error_m", 0.0) for r in rows), default=0.0),
+            "odometry_error_m_last": rows[-1].get("odometry_error_m"),
+            "odometry_error_deg_max": max((r.get("odometry_error_deg", 0.0) for r in rows), default=0.0)}
 
 
 def summary(result: dict) -> dict:
@@ -117,7 +120,9 @@ def format_table(s: dict) -> str:
         if "kicks_hit" in k:
             extra = (f"; kicks fired {k['kicks_fired']}, met the ball {k['kicks_hit']}, on a stuck ball "
                      f"{k['kicks_on_stuck_ball']} ({k['stuck_balls']} stuck); sign changes per s on a still ball, "
-                     f"worst: {k['sign_changes_per_s_max']}; staging {k['staged_s_mean']} s")
+                     f"worst: {k['sign_changes_per_s_max']}; staging {k['staged_s_mean']} s; odometry error "
+                     f"max {k['odometry_error_m_max']} m / {k['odometry_error_deg_max']} deg, at the end "
+                     f"{k['odometry_error_m_last']} m")
         lines.append(f"{n}: wall {k['wall_s']} s, cpu {k['cpu_s']} s{extra}")
     d = s.get("done_when") or {}
     if d:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 
+from kerberos.io.bus import Inbox
 from kerberos.sim.match import PATH_SAMPLE_NS, MatchPlay
 from kerberos.sim.oracle import EARLY_CHECK_NS, cleared, settled
 from kerberos.sim.referee import ShotReferee
@@ -31,7 +32,8 @@ STILL_S = 0.2
 STILL_MPS = 0.04
 STILL_RADPS = 0.1
 # dead bands of the sign-change counts: smaller changes have no sign
-DEAD_BANDS = {"target": 0.01, "motion": 0.02, "heading": math.radians(1.0), "pan": math.radians(0.5)}
+# (the target: a keeper this near its target does not move, the drive's resume_m)
+DEAD_BANDS = {"target": 0.04, "motion": 0.02, "heading": math.radians(1.0), "pan": math.radians(0.5)}
 
 
 class SignWatch:
@@ -67,11 +69,14 @@ class SuitePlay(MatchPlay):
         super().__init__(hall, traffic, scorer, result, local_clock)
         self.on_target = dict(on_target or {})
         self.shot_stats: dict[int, dict] = {}
+        self._states = Inbox()  # the stack's world states: its idea of where the keeper is
+        hall.bus.subscribe("world_state", self._states)
 
     async def _play_shot(self, index: int, shot) -> ShotRecord:
         stage = await self._stage(shot)
         rec, stats = await self._shot(index, shot)
-        self.shot_stats[shot.index] = {**stats, "staged_s": stage.pop("staged_s"), "sign_changes_per_s": stage}
+        odo = {k: stage.pop(k) for k in ("odometry_error_m", "odometry_error_deg") if k in stage}
+        self.shot_stats[shot.index] = {**stats, **odo, "staged_s": stage.pop("staged_s"), "sign_changes_per_s": stage}
         return rec
 
     async def _stage(self, shot) -> dict:
@@ -100,7 +105,18 @@ class SuitePlay(MatchPlay):
             age = (t - t0) / 1e9
             if age >= STAGE_MAX_S or (age >= STAGE_MIN_S and still_since and (t - still_since) / 1e9 >= STILL_S):
                 break
-        return {**{k: v.most_in_a_second() for k, v in watches.items()}, "staged_s": round((t - t0) / 1e9, 3)}
+        return {**{k: v.most_in_a_second() for k, v in watches.items()}, "staged_s": round((t - t0) / 1e9, 3),
+                **await self._odometry_error(x, y, th)}
+
+    async def _odometry_error(self, x: float, y: float, th: float) -> dict:
+        """How far the stack's keeper is from where it thinks it is (odometry drifts, 7.1)."""
+        last = None
+        while len(self._states):
+            last = (await self._states.get())[2]
+        if last is None:
+            return {}
+        return {"odometry_error_m": round(math.hypot(last.self_x_m - x, last.self_y_m - y), 4),
+                "odometry_error_deg": round(math.degrees(abs(wrap_angle(last.self_theta_rad - th))), 2)}
 
     async def _shot(self, index: int, shot) -> tuple[ShotRecord, dict]:
         w, cfg, lock, keeper = self.world, self.cfg, self.hall.world_lock, self.hall.keeper

@@ -31,9 +31,9 @@ class DriveConfig:
     max_dt_s: float = 0.1  # a longer gap between commands does not mean a bigger speed step
     # commands reach the wheels this late (frame to board, measured on the robot; the lockstep
     # hall models 40 ms): the braking profile starts from where the commands in flight leave it
-    latency_s: float = 0.04
+    latency_s: float = 0.08
     brake_margin: float = 0.8  # the braking profile asks for this share of brake_mps2: late is not past
-    resume_m: float = 0.03  # once stopped on a target, move again only when this far off (hysteresis)
+    resume_m: float = 0.04  # once stopped on a target, move again only when this far off (hysteresis)
 
     def __post_init__(self) -> None:
         if not 0.0 < self.brake_margin <= 1.0:
@@ -103,6 +103,7 @@ class BaseLineDrive:
         self._v_cmd = 0.0
         self._t_ns: int | None = None
         self._holding = False  # stopped on target: stays until the target is resume_m away
+        self._wheels = (0.0, 0.0)  # the wheel speeds last commanded
 
     def wheel_speeds(self, pose: Pose, target_x_m: float, target_y_m: float, target_theta_rad: float,
                      mode: str, max_speed_mps: float, now_ns: int) -> tuple[float, float]:
@@ -110,7 +111,7 @@ class BaseLineDrive:
         dt = self._dt(now_ns)
         if mode == "stop":
             self._v_cmd = _approach(self._v_cmd, 0.0, self.cfg.brake_mps2 * dt)
-            return self._v_cmd, self._v_cmd
+            return self._ramp(self._v_cmd, self._v_cmd, self.cfg.brake_mps2 * dt)
         c, s = math.cos(pose.theta_rad), math.sin(pose.theta_rad)
         ex, ey = target_x_m - pose.x_m, target_y_m - pose.y_m
         along = ex * c + ey * s  # error along the drive direction
@@ -125,7 +126,14 @@ class BaseLineDrive:
         omega = self.cfg.heading_gain * wrap_angle(target_theta_rad + steer - pose.theta_rad)
         half = omega * self.robot.wheel_base_m / 2.0
         limit = self.robot.max_wheel_speed_mps
-        return _clamp(self._v_cmd - half, limit), _clamp(self._v_cmd + half, limit)
+        return self._ramp(_clamp(self._v_cmd - half, limit), _clamp(self._v_cmd + half, limit), accel * dt)
+
+    def _ramp(self, left: float, right: float, step: float) -> tuple[float, float]:
+        """Each wheel changes by at most ``step``: steering on top of the speed ramp would push
+        one wheel past the grip, and a wheel that slips makes odometry drift for good (7.1)."""
+        self._wheels = (_approach(self._wheels[0], left, step), _approach(self._wheels[1], right, step))
+        self._v_cmd = 0.5 * (self._wheels[0] + self._wheels[1])
+        return self._wheels
 
     def _speed_goal(self, along_m: float, vmax: float) -> float:
         """The braking profile from where the keeper will be once the commands in flight are done."""

@@ -69,10 +69,11 @@ class PlannerConfig:
     kick_duration_ms: int = 100
     pan_no_move_deg: float = 12.0  # half width of the no-move zone (6.3)
     # --- the project's behaviour (ignored by "seed") ---
-    curve_depth_m: float = 0.12  # the base line's ends this much nearer the goal line (7.1)
+    curve_depth_m: float = 0.06  # the base line's ends this much nearer the goal line (7.1)
     curve_length_m: float = 0.30  # ... bending over this much of each end
     end_margin_m: float = 0.12  # the project's line ends this far inside the posts (its side at the post)
     far_speed_mps: float = 1.5  # positioning speed for a far ball
+    far_rule: str = "bisector"  # "bisector" of the goal's angle, or the seed's "behind_goal" point
     far_dead_band_m: float = 0.04  # a far target moves only when the new one is this far off
     far_median_of: int = 5  # ... the new one being the median of the last this many (one stray frame is none)
     shot_horizon_s: float = 2.0  # a ball predicted to cross the goal within this is a shot
@@ -97,6 +98,8 @@ class PlannerConfig:
     def __post_init__(self) -> None:
         if self.behaviour not in BEHAVIOURS:
             raise ValueError(f"planner.behaviour must be one of {BEHAVIOURS}, got {self.behaviour!r}")
+        if self.far_rule not in ("bisector", "behind_goal"):
+            raise ValueError(f"planner.far_rule must be 'bisector' or 'behind_goal', got {self.far_rule!r}")
         if self.pan_mode not in PAN_MODES:
             raise ValueError(f"planner.pan_mode must be one of {PAN_MODES}, got {self.pan_mode!r}")
         for name in ("close_dist_m", "unknown_timeout_s", "kick_refire_s", "pan_no_move_deg", "shot_horizon_s",
@@ -385,9 +388,17 @@ class Planner:
         y = self.line.clamp_y(y_m)
         return _Target(self.line.x_at(y), y, mode, t_s, speed)
 
+    def _far_rule_y(self, v: View) -> float:
+        """Where to wait for a far ball: ``far_rule`` "bisector" (of the goal's angle at the ball)
+        or "behind_goal" (the seed's line to a point behind the goal, 6.1), on this base line."""
+        if self.cfg.far_rule == "bisector":
+            return self.line.bisector_y(v.bx, v.by, self.field.half_goal_width_m)
+        dx = v.bx - self.behind_x_m
+        return self.line.clamp_y(v.by * (self.line.x_m - self.behind_x_m) / dx if dx > 1e-6 else v.by)
+
     def _bisector(self, v: View) -> _Target:
-        """The bisector of the goal's angle at the ball, held inside a dead band (no dithering)."""
-        self._far_recent.append(self.line.bisector_y(v.bx, v.by, self.field.half_goal_width_m))
+        """The far rule's point of the base line, held inside a dead band (no dithering)."""
+        self._far_recent.append(self._far_rule_y(v))
         y = statistics.median(self._far_recent)
         if self._far_y is None or abs(y - self._far_y) > self.cfg.far_dead_band_m:
             self._far_y = y

@@ -98,7 +98,7 @@ def test_no_gap_between_keeper_and_post_at_the_ends_of_the_base_line():
     assert straight_back - FIELD.our_goal_line_x_m > back - FIELD.our_goal_line_x_m
     # a ball on the wing sends the keeper to the end: the bend, back towards the line
     out = planner().decide(ws(ball=(-4.0, 2.2)), T0)
-    assert out.drive.target_y_m == pytest.approx(end) and out.drive.target_x_m < BASE_X - 0.1
+    assert out.drive.target_y_m == pytest.approx(end) and out.drive.target_x_m < BASE_X - 0.05
 
 
 def test_a_coming_shot_is_met_where_it_crosses_and_far_takes_over_when_it_turns_away():

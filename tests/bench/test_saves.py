@@ -1,0 +1,40 @@
+"""kerberos bench saves: three keepers on a stratified part of the suite; table, JSON and PNGs."""
+
+import json
+
+import cv2
+
+from kerberos import cli
+from kerberos.bench import saves, saves_report
+from kerberos.sim.suite import CLASSES
+
+
+def test_the_bench_plays_every_keeper_and_writes_table_json_and_pictures(tmp_path, capsys):
+    out, png = tmp_path / "saves.json", tmp_path / "img"
+    assert cli.main(["bench", "saves", "--seed", "3", "--shots", "2", "--json", str(out), "--png", str(png)]) == 0
+    text = capsys.readouterr()
+    assert "project / oracle saves" in text.out and "wall time" in text.out
+    assert "oracle 2/2" in text.err  # the progress bar
+    doc = json.loads(out.read_text())
+    assert set(doc["keepers"]) == {"seed", "project", "oracle"}
+    for k in doc["keepers"].values():
+        assert "save_rate" in k and set(k["classes"]) == set(CLASSES)
+        assert all("save_rate" in c for c in k["classes"].values())
+    # every shot counts, for every keeper: two shots, the first of the first two classes
+    assert [s["cls"] for s in doc["per_shot"]] == list(CLASSES[:2])
+    assert all(s[k] for s in doc["per_shot"] for k in ("seed", "project", "oracle"))
+    stack = doc["keepers"]["project"]
+    assert stack["lockstep_timeouts"] == 0 and "sign_changes_per_s_max" in stack
+    assert stack["kicks_on_stuck_ball"] == 0 and doc["done_when"]["project_over_oracle"] is not None
+    for name in ["saves.png"] + [f"saves-{c}.png" for c in CLASSES]:
+        img = cv2.imread(str(png / name))
+        assert img is not None and img.shape[1] > 400, name
+
+
+def test_the_oracle_alone_repeats_itself():
+    one = saves.run(seed=4, n_shots=10, keepers=("oracle",))
+    two = saves.run(seed=4, n_shots=10, keepers=("oracle",))
+    assert one["keepers"]["oracle"]["shots"] == two["keepers"]["oracle"]["shots"]
+    s = saves_report.summary(one)
+    assert s["shots"] == 10 and s["keepers"]["oracle"]["of_saveable"] in (1.0, None)
+    assert s["done_when"] == {}  # needs all three keepers
