@@ -19,7 +19,7 @@ import uuid
 from typing import Callable
 
 from kerberos import config as config_mod
-from kerberos.sim.suite import build_suite, stratified
+from kerberos.sim.suite import build_suite, play_order, stratified
 
 STACK_KEEPERS = ("seed", "project")
 KEEPERS = (*STACK_KEEPERS, "oracle")
@@ -113,7 +113,7 @@ def run(seed: int = 1, n_shots: int | None = None, progress: Callable[[str, int,
     progress = progress or (lambda *a: None)
     cfg = bench_config(seed)
     suite = build_suite(seed, cfg.field)
-    shots = stratified(suite, n_shots)
+    shots = play_order(stratified(suite, n_shots))
     on_target = {s.index: replay(s, cfg.field, cfg.robot, timeout_s=cfg.sim.shot_timeout_s).goal for s in shots}
     ctx = mp.get_context("spawn")
     out = ctx.Queue()

@@ -183,7 +183,8 @@ class MatchPlay:
                 # actors in this process read the hall's clock: set directly, before the
                 # exposure, so that no actor can see a frame before its time
                 self.local_clock.advance(t)
-            self.hall.publish_clock(t)
+            else:  # actor processes follow the clock on the bus (in one process nobody reads it)
+                self.hall.publish_clock(t)
         wall = self.hall.expose(cam, t)
         if answer is not None and self.hall.lockstep:
             await self._barrier(answer, t, wall, counts, states_before)

@@ -50,6 +50,7 @@ BASE_LINE_DIST_M = 0.35
 PUSH_FRACTION = 1.0 / 3.0  # of the dribbler class: pushes, no shot
 OFF_TARGET_KEEP = 0.1  # deflected: a drawn shot that misses the goal is kept this often
 DRAW_LIMIT = 400
+_BEHIND_GOAL_X_M = FieldConfig().our_goal_line_x_m - 1.0
 IN_MARGIN_M = 0.03  # a ground shot's arrival speed is where the whole ball is this far past the line
 
 
@@ -111,6 +112,19 @@ def stratified(suite: list[SuiteShot], n: int | None) -> list[SuiteShot]:
         take[c] += 1
     chosen = [s for c in CLASSES for s in by_class[c][:take[c]]]
     return sorted(chosen, key=lambda s: s.index)
+
+
+def play_order(shots: list[SuiteShot]) -> list[SuiteShot]:
+    """The order a bench plays shots in: class by class, each class from its spot furthest right
+    to its furthest left, so that the keeper has the least way to go between two shots (the
+    staging between shots costs the bench most of its time). The same for every keeper."""
+    rank = {c: i for i, c in enumerate(CLASSES)}
+    return sorted(shots, key=lambda s: (rank.get(s.cls, len(rank)), _spot_angle(s), s.index))
+
+
+def _spot_angle(shot: SuiteShot) -> float:
+    x, y = shot.spot_m
+    return math.atan2(y, x - _BEHIND_GOAL_X_M)  # seen from a point behind our goal (the seed's far rule)
 
 
 # --- drawing shots ------------------------------------------------------------------------

@@ -26,9 +26,9 @@ from kerberos.sim.replay import replay, start_shot
 from kerberos.sim.results import ShotRecord
 from kerberos.world.geometry import wrap_angle
 
-STAGE_MIN_S = 0.3
+STAGE_MIN_S = 0.25
 STAGE_MAX_S = 3.0
-STILL_S = 0.2
+STILL_S = 0.15
 STILL_MPS = 0.04
 STILL_RADPS = 0.1
 # dead bands of the sign-change counts: smaller changes have no sign

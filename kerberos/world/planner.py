@@ -69,7 +69,10 @@ class PlannerConfig:
     kick_duration_ms: int = 100
     pan_no_move_deg: float = 12.0  # half width of the no-move zone (6.3)
     # --- the project's behaviour (ignored by "seed") ---
-    curve_depth_m: float = 0.06  # the base line's ends this much nearer the goal line (7.1)
+    # the base line's ends this much nearer the goal line (7.1). In this hall the straight line
+    # reaching the post already leaves no gap (12.5 cm behind the keeper, less than a ball), and
+    # steering along a bend swung the heading by up to 6 degrees (measured): 0 by default
+    curve_depth_m: float = 0.0
     curve_length_m: float = 0.30  # ... bending over this much of each end
     end_margin_m: float = 0.12  # the project's line ends this far inside the posts (its side at the post)
     far_speed_mps: float = 1.5  # positioning speed for a far ball
@@ -91,8 +94,8 @@ class PlannerConfig:
     kick_min_approach_mps: float = 0.4  # a ball slower at the side is not kicked (stuck, resting)
     pan_mode: str = "smooth"  # "smooth" (6.3's wish) or "no_move_zone" (what the seed built)
     pan_lead_s: float = 0.06  # the smooth head looks where the ball will be this much later
-    pan_dead_band_deg: float = 1.5  # ... and moves only when that is this far from its target
-    pan_still_dead_band_deg: float = 6.0  # ... or this far, for a ball lying still (its noise)
+    pan_dead_band_deg: float = 1.5  # ... and moves only when that is this far from its target (a shot)
+    pan_still_dead_band_deg: float = 6.0  # ... or this far, in any other situation (a still ball's noise)
     ballistics: BallisticsConfig = field(default_factory=BallisticsConfig)
 
     def __post_init__(self) -> None:
@@ -497,7 +500,8 @@ class Planner:
         lead = self.cfg.pan_lead_s if moving else 0.0
         px, py = (v.bx + v.vx * lead, v.by + v.vy * lead) if v.valid else (0.0, 0.0)
         bearing = self._pan_limit(self._bearing(state, px, py))
-        dead = math.radians(self.cfg.pan_dead_band_deg if moving else self.cfg.pan_still_dead_band_deg)
+        close_follow = self.situation == "shot" or (moving and self.situation == "far")
+        dead = math.radians(self.cfg.pan_dead_band_deg if close_follow else self.cfg.pan_still_dead_band_deg)
         if self._pan_target is None or abs(bearing - self._pan_target) > dead:
             self._pan_target = bearing
         return self._pan_target

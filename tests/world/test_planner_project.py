@@ -89,16 +89,20 @@ def test_far_target_holds_inside_its_dead_band():
 
 
 def test_no_gap_between_keeper_and_post_at_the_ends_of_the_base_line():
+    """7.1: a ball pushed between keeper and post. At its ends the keeper's side reaches past the
+    post and less than a ball fits behind it; the line can bend back there (``curve_depth_m``)."""
     end = LINE.half_length_m
     post_inner = FIELD.half_goal_width_m - FIELD.post_radius_m
     assert end + HALF >= post_inner  # its side reaches the post
-    back = LINE.x_at(end) - HALF
-    assert back - FIELD.our_goal_line_x_m < 2 * R - 0.1  # no ball passes behind it there
-    straight_back = BASE_X - HALF
-    assert straight_back - FIELD.our_goal_line_x_m > back - FIELD.our_goal_line_x_m
-    # a ball on the wing sends the keeper to the end: the bend, back towards the line
-    out = planner().decide(ws(ball=(-4.0, 2.2)), T0)
-    assert out.drive.target_y_m == pytest.approx(end) and out.drive.target_x_m < BASE_X - 0.05
+    behind = LINE.x_at(end) - HALF - FIELD.our_goal_line_x_m
+    assert behind < 2 * R  # no ball passes behind it there
+    out = planner().decide(ws(ball=(-4.0, 2.2)), T0)  # a ball on the wing: the end of the line
+    assert out.drive.target_y_m == pytest.approx(end)
+    bent = base_line(FIELD, PlannerConfig(curve_depth_m=0.08, curve_length_m=0.3))
+    assert bent.x_at(end) == pytest.approx(BASE_X - 0.08) and bent.x_at(0.3) == BASE_X
+    assert BASE_X - 0.08 < bent.x_at(end - 0.1) < BASE_X
+    out = planner(curve_depth_m=0.08).decide(ws(ball=(-4.0, 2.2)), T0)
+    assert out.drive.target_x_m == pytest.approx(BASE_X - 0.08)
 
 
 def test_a_coming_shot_is_met_where_it_crosses_and_far_takes_over_when_it_turns_away():
