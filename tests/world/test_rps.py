@@ -147,3 +147,14 @@ def test_world_state_carries_track_self_and_pan():
     later = rps.state(T0 + 265 * MS)
     assert later.ball_source == "prediction" and later.t_ns == T0 + 265 * MS
     assert later.ball_x_m == pytest.approx(-1.0 - 2.0 * 0.265)
+
+
+def test_world_state_carries_the_balls_uncertainty_and_the_tracks_age():
+    rps = make_rps()
+    states = [rps.on_ball(obs("stereo", T0 + k * 40 * MS, -2.0 - 0.16 * k, 0.5, sigma=0.02), T0 + k * 40 * MS)
+              for k in range(8)]
+    first, last = states[1], states[-1]
+    assert last.ball_track_points == 8 and last.ball_track_age_s == pytest.approx(0.28)
+    assert 0 < last.ball_var_y_m2 < 0.02 ** 2 and 0 < last.ball_var_vy_m2ps2 < first.ball_var_vy_m2ps2
+    gone = rps.state(T0 + 5 * 1_000_000_000)
+    assert not gone.ball_valid and gone.ball_var_x_m2 == 0.0 and gone.ball_track_points == 0

@@ -217,3 +217,20 @@ def test_older_points_are_ignored():
     before = len(track)
     assert not track.add(now - 1, 3.0, 3.0, 0.11)
     assert len(track) == before and track.last_t_ns == now
+
+
+def test_uncertainty_shrinks_with_points_and_grows_when_they_scatter_more_than_they_say():
+    def unc(n, noise, sigma=0.01):
+        track = BallTrack()
+        rng = np.random.default_rng(1)
+        for i in range(n):
+            t = T0_NS + i * 20_000_000
+            track.add(t, -1.0 - 4.0 * i * 0.02 + rng.normal(0, noise), 0.3 + rng.normal(0, noise), 0.11, sigma)
+        return track.uncertainty(T0_NS + (n - 1) * 20_000_000)
+
+    few, many = unc(3, 0.01), unc(10, 0.01)
+    assert many.var_v_m2ps2[1] < few.var_v_m2ps2[1] / 5 and many.points == 10 and few.points == 3
+    assert many.age_s == pytest.approx(0.18)
+    scattered = unc(10, 0.05)  # the points claim 1 cm and scatter 5 cm: the figures follow the scatter
+    assert scattered.var_m2[1] > 5 * many.var_m2[1]
+    assert BallTrack().uncertainty(T0_NS) is None
