@@ -5,10 +5,10 @@ so no precision is lost to large monotonic clock values. Positions are field coo
 metres. ``TrackConfig.model`` picks the model:
 
 - ``"linear"``: the seed's sliding linear model (5.2.1-5.2.3); the ball is on the floor;
-- ``"parabolic"`` (default): the linear model on the floor, the sliding parabola
+- ``"parabolic"``: the linear model on the floor, the sliding parabola
   (``SlidingParabolicModel``) while a point of the window is in the air; no bounces;
-- ``"parabolic3d"``: ``Parabolic3DModel``, the parabola restarted at each bounce it finds,
-  predicted across bounces and the roll;
+- ``"parabolic3d"`` (default): ``Parabolic3DModel``, the parabola restarted at each bounce it
+  finds, predicted across bounces and the roll;
 - ``"kalman"``: ``KalmanModel``, a constant-velocity Kalman filter, for comparison.
 
 Every model sits behind the same ``ResidualGate``: a kick or rebound resets the track, a
@@ -70,7 +70,10 @@ class TrackConfig:
 
     n_points: int = 10
     min_points: int = 3  # fewer points: hold the newest one, no speed, no prediction
-    model: str = "parabolic"  # one of MODELS
+    # one of MODELS; "parabolic3d": the decisions use where and how high a ball crosses the goal
+    # (docs/decisions.md), which it predicts across bounces (lob height 0.5 s before: 2.7 cm
+    # p50 against "parabolic"'s 12 cm, docs/world-model.md)
+    model: str = "parabolic3d"
     reset_residual_m: float = 0.5  # a point this far off the prediction is a kick: reset
     # two points in a row this far off, to the same side, are a rebound (the sliding fit bends
     # towards a softer one and never leaves reset_residual_m); one alone is an outlier, dropped

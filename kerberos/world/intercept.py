@@ -34,6 +34,7 @@ class Crossing:
     goal_z_m: float
     sigma_goal_y_m: float  # standard deviation of goal_y_m
     slope: float  # dy/dx of its path (across the goal line)
+    sigma_goal_z_m: float = 0.0  # standard deviation of goal_z_m
 
     @property
     def met(self) -> bool:
@@ -82,9 +83,11 @@ def shot_crossing(ws, keeper_x_m: float, half_depth_m: float, reach_z_m: float, 
         g = goal
     t_ref = met[0] if met is not None else g[0]
     sigma = crossing_sigma_y(ws, t_ref if math.isfinite(t_ref) else 1.0, vx, ws.ball_vy_mps)
+    t_goal = g[0] if math.isfinite(g[0]) else 1.0
+    sigma_z = math.sqrt(_axis_var(ws.ball_var_z_m2, ws.ball_var_vz_m2ps2, ws.ball_cov_z_vz_m2ps, t_goal))
     if met is None:
         met = (g[0], g[1], g[2], math.nan)
-    return Crossing(met[0], met[1], met[2], met[3], g[0], g[1], g[2], sigma, slope)
+    return Crossing(met[0], met[1], met[2], met[3], g[0], g[1], g[2], sigma, slope, sigma_z)
 
 
 def _phi(u: float) -> float:

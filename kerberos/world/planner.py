@@ -214,11 +214,14 @@ def really_moving(v: View, c: PlannerConfig) -> bool:
 
 
 def _shot_within(v: View, c: PlannerConfig, horizon_s: float, margin: float) -> bool:
+    """Coming at the goal, and not surely wide or over: the posts and the bar are held against
+    the prediction less ``shot_sigmas`` of its own uncertainty (a young lob's fit flies high)."""
     s = v.shot
     toward = -v.vx > max(c.min_approach_mps, c.shot_sigmas * v.sigma_vx / margin)
+    k = c.shot_sigmas
     return (s is not None and toward and v.shot_in_s <= horizon_s
-            and abs(s.goal_y_m) <= v.half_goal_m + c.shot_mouth_margin_m * margin
-            and s.goal_z_m <= v.goal_height_m + c.shot_bar_margin_m * margin)
+            and abs(s.goal_y_m) - k * s.sigma_goal_y_m <= v.half_goal_m + c.shot_mouth_margin_m * margin
+            and s.goal_z_m - k * s.sigma_goal_z_m <= v.goal_height_m + c.shot_bar_margin_m * margin)
 
 
 def shot_coming(v: View, c: PlannerConfig) -> bool:

@@ -6,7 +6,7 @@ import cv2
 
 from kerberos import cli
 from kerberos.bench import predict, predict_plot, predict_report
-from kerberos.world.ball_track import MODELS
+from kerberos.world.ball_track import MODELS, TrackConfig
 
 
 def test_predict_bench_measures_every_model_and_writes_json_and_png(tmp_path):
@@ -17,7 +17,7 @@ def test_predict_bench_measures_every_model_and_writes_json_and_png(tmp_path):
         assert 0.0 < m["ratio_to_polyfit"] < 100.0
         assert ("air" in m) == (name != "linear")
     ground = result["crossing_error_m_at_0_5s"]
-    assert ground["model"]["model"] == "parabolic" and ground["model"]["window"] == 10
+    assert ground["model"]["model"] == TrackConfig().model and ground["model"]["window"] == 10
     assert 0.0 <= ground["ground"] < 1.0 and isinstance(ground["met"], bool)
     lob = result["landing_error_m_at_0_5s"]
     assert lob["lob"] is None or 0.0 <= lob["lob"] < 2.0

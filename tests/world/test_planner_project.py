@@ -181,6 +181,17 @@ def test_a_lob_over_the_keeper_is_met_where_it_comes_down_under_the_bar():
     assert planner().decide(ws(ball=(-2.0, 0.4), v=(vx, vy, vz_high), z=z0), T0).decision.situation == "far"
 
 
+def test_a_lob_predicted_over_the_bar_but_unsurely_is_still_a_shot():
+    """A young lob's fit may fly high: over the bar by less than 2 sigma of its own height, it
+    is still met; surely over, it is not."""
+    vx, t_line = -4.0, 0.625
+    vz = (1.3 - 0.5 + 0.5 * 9.81 * t_line ** 2) / t_line  # 1.3 m at the goal line: 0.15 over bar + margin
+    unsure = ws(ball=(-2.0, 0.2), v=(vx, 0.0, vz), z=0.5, var=(1e-3, 0.5))
+    sure = ws(ball=(-2.0, 0.2), v=(vx, 0.0, vz), z=0.5, var=(1e-4, 1e-3))
+    assert planner().decide(unsure, T0).decision.situation == "shot"
+    assert planner().decide(sure, T0).decision.situation == "far"
+
+
 def test_a_ball_behind_the_keeper_is_swept_out_along_the_goal_line():
     p = planner(sweep_past_m=0.5)
     me = (BASE_X, 0.1)

@@ -146,7 +146,8 @@ def test_world_state_carries_track_self_and_pan():
     assert ws.pan_rad == -1.2
     later = rps.state(T0 + 265 * MS)
     assert later.ball_source == "prediction" and later.t_ns == T0 + 265 * MS
-    assert later.ball_x_m == pytest.approx(-1.0 - 2.0 * 0.265)
+    # carried on from the newest point (0.165 s), rolling friction slowing it a little
+    assert -1.0 - 2.0 * 0.265 < later.ball_x_m < -1.0 - 2.0 * 0.265 + 0.01
 
 
 def test_world_state_carries_the_balls_uncertainty_and_the_tracks_age():
