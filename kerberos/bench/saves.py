@@ -53,8 +53,6 @@ def _shot_row(rec, suite_index: int, stats: dict | None = None) -> dict:
 
 def _worker(keeper: str, seed: int, shots, on_target: dict, robot: str, out) -> None:
     """One stack keeper's match over ``shots`` (a worker process); reports on ``out``."""
-    import asyncio
-
     from kerberos.sim.match import run_match
     from kerberos.sim.suite_play import SuitePlay
     from kerberos.stack.signals import run_command

@@ -118,7 +118,7 @@ def format_table(s: dict) -> str:
         k = s["keepers"][n]
         extra = ""
         if "kicks_hit" in k:
-            extra = (f"; kicks fired {k['kicks_fired']}, met the ball {k['kicks_hit']}, on a stuck ball "
+            extra = (f"; kicks fired {k['kicks_fired']}, plates that met the ball {k['kicks_hit']}, on a stuck ball "
                      f"{k['kicks_on_stuck_ball']} ({k['stuck_balls']} stuck); sign changes per s on a still ball, "
                      f"worst: {k['sign_changes_per_s_max']}; staging {k['staged_s_mean']} s; odometry error "
                      f"max {k['odometry_error_m_max']} m / {k['odometry_error_deg_max']} deg, at the end "
