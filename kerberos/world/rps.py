@@ -85,6 +85,7 @@ class RPSBall(RPSObject):
         self.track = track
         self.stereo_t_ns: int | None = None
         self.stereo_sigma_m = 0.0
+        self.stereo_z_m = 0.0  # the newest stereo sighting's height
 
 
 class RPSSelf:
@@ -197,12 +198,17 @@ class RPS:
         xyz, sigma, ball = self._to_global(msg), self._sigma(msg), self.ball
         if msg.source == "stereo":
             if ball.stereo_t_ns is None or msg.t_ns > ball.stereo_t_ns:
-                ball.stereo_t_ns, ball.stereo_sigma_m = msg.t_ns, sigma
+                ball.stereo_t_ns, ball.stereo_sigma_m, ball.stereo_z_m = msg.t_ns, sigma, xyz[2]
             return self._use(msg, xyz, sigma)
         predicted = ball.track.predict(msg.t_ns) if ball.track.ready else None
         r = self.field.ball_radius_m
-        if predicted is not None and predicted[2] > r + self.cfg.track.airborne_margin_m:
-            self.counts["untrusted"] += 1  # a ball in the air projects wrongly on the floor
+        airborne = r + self.cfg.track.airborne_margin_m
+        # a ball in the air projects wrongly on the floor: the track says so, or (before a young
+        # track knows) the newest stereo sighting, seen within the TimeToLive, was that high
+        stereo_high = (ball.stereo_t_ns is not None and ball.stereo_z_m > airborne
+                       and msg.t_ns - ball.stereo_t_ns < self.cfg.ball_ttl_s * _NS)
+        if (predicted is not None and predicted[2] > airborne) or stereo_high:
+            self.counts["untrusted"] += 1
             return False
         hold_ns = int(self.cfg.stereo_hold_s * _NS)
         if ball.stereo_t_ns is not None and msg.t_ns - ball.stereo_t_ns < hold_ns:

@@ -97,6 +97,18 @@ def test_late_frames_and_airborne_fisheye_are_not_used():
     assert ws.ball_z_m > 0.5 and ws.ball_x_m == pytest.approx(-1.0 - 3 * 0.25, abs=1e-3)
 
 
+def test_a_fisheye_ball_is_not_used_while_the_stereo_just_saw_it_high():
+    """Before a young track knows the ball flies, the newest stereo height does: a low lob's
+    fisheye sightings (on the floor, and wrong) do not enter its track."""
+    rps = make_rps(merge="weighted")
+    rps.on_ball(obs("stereo", T0, -2.0, 0.5, 0.35), T0)  # one stereo sighting, 0.35 m high
+    ws = rps.on_ball(obs("fisheye", T0 + 20 * MS, -2.3, 0.6), T0 + 20 * MS)
+    assert rps.counts["untrusted"] == 1 and ws.ball_source == "prediction"
+    rps.on_ball(obs("stereo", T0 + 40 * MS, -2.2, 0.5, 0.11), T0 + 40 * MS)  # down again: used again
+    rps.on_ball(obs("fisheye", T0 + 60 * MS, -2.25, 0.5), T0 + 60 * MS)
+    assert rps.counts["untrusted"] == 1
+
+
 def test_weighted_merge_fuses_by_inverse_variance():
     rps = make_rps(merge="weighted")
     for i in range(3):
