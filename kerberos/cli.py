@@ -13,6 +13,7 @@ import json
 import logging
 import os
 import sys
+import time
 from pathlib import Path
 
 # One thread for numpy's BLAS in every process of ours, set before numpy loads: the per-frame
@@ -74,6 +75,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--log-dir", type=Path, help="actor process logs (with --processes)")
     s.add_argument("--open", action="store_true",
                    help="serve the match without authentication (for generic zenoh tools): anyone may command it")
+    s.add_argument("--keeper", choices=("seed", "project", "oracle"), default="project",
+                   help="who keeps: the stack with the seed's decisions or the project's, or the simulator's oracle")
     _bus_flags(s)
     r = sub.add_parser("run", help="run the robot stack (the daemon's command)")
     r.add_argument("--processes", action="store_true", help="one process per actor (also: launch.processes)")
@@ -158,16 +161,22 @@ def _sim(args) -> int:
     from kerberos.sim.match import run_match
     from kerberos.sim.results import draw_report
 
+    from kerberos.sim.keepers import stack_overrides
+
     extra = {"launch.clock": args.clock} if args.clock else {}
     if args.processes:
         extra["launch.processes"] = True
     if args.open:
         extra["bus.open"] = True
+    if args.keeper != "oracle":
+        extra.update(stack_overrides(args.keeper))
     cfg = _match_config(args, extra)
     shots = _shots(args, cfg)
     if args.log_dir:
         args.log_dir.mkdir(parents=True, exist_ok=True)
     progress = None if args.quiet else _progress_bar
+    if args.keeper == "oracle":
+        return _sim_oracle(args, cfg, shots, progress)
     with _team_calibration(cfg, "sim", args.quiet) as cfg:
 
         async def play() -> int:
@@ -194,6 +203,20 @@ def _team_calibration(cfg, command: str, quiet: bool = False):
 
     with tempfile.TemporaryDirectory(prefix="kerberos-team-calibration-") as tmp:
         yield for_match(cfg, Path(tmp), say)
+
+
+def _sim_oracle(args, cfg, shots, progress) -> int:
+    """``kerberos sim --keeper oracle``: the oracle plays the shots; no stack, no cameras."""
+    from kerberos.sim.oracle_match import run_oracle
+    from kerberos.sim.results import draw_report
+
+    if args.processes or args.clock == "realtime":
+        raise UserError("--keeper oracle plays without a stack: --processes and --clock realtime do not apply")
+    result = run_oracle(cfg, shots, progress)
+    _print_result(result, args, progress)
+    if args.report:
+        draw_report(result, cfg.field, args.report)
+    return 0
 
 
 def _print_result(result, args, progress) -> None:
@@ -300,6 +323,11 @@ def _bench_parser(sub) -> None:
     pr.add_argument("--json", type=Path, help="write the figures as JSON")
     pr.add_argument("--png", type=Path, help="write error against time to impact as PNG")
     pr.add_argument("--timing-points", type=_positive_int, default=2000, help="points per cost measurement")
+    sv = what.add_parser("saves", help="the saves suite: the seed's keeper, the project's and the oracle")
+    sv.add_argument("--seed", type=int, default=1, help="seed of the suite")
+    sv.add_argument("--shots", type=_positive_int, help="play a stratified part of the suite")
+    sv.add_argument("--json", type=Path, help="write the figures as JSON")
+    sv.add_argument("--png", type=Path, metavar="DIR", help="write a PNG per class and a summary chart into DIR")
 
 
 def _bench(args) -> int:
@@ -312,7 +340,8 @@ def _bench(args) -> int:
 
         print(format_table(run(n_frames=args.frames, parts=(args.what,))))
     else:
-        return {"latency": _bench_latency, "vision": _bench_vision, "predict": _bench_predict}[args.what](args)
+        return {"latency": _bench_latency, "vision": _bench_vision, "predict": _bench_predict,
+                "saves": _bench_saves}[args.what](args)
     return 0
 
 
@@ -327,6 +356,33 @@ def _bench_predict(args) -> int:
         predict_report.write_json(result, args.json)
     if args.png:
         predict_plot.draw(result, args.png)
+    return 0
+
+
+def _bench_saves(args) -> int:
+    from kerberos.bench import saves, saves_report
+
+    done: dict[str, tuple[int, int]] = {}
+    wall0 = time.monotonic()
+
+    def progress(keeper: str, n: int, total: int) -> None:
+        done[keeper] = (n, total)
+        all_n, all_total = sum(v[0] for v in done.values()), sum(v[1] for v in done.values())
+        fill = int(30 * all_n / max(all_total, 1))
+        parts = "  ".join(f"{k} {v[0]}/{v[1]}" for k, v in done.items())
+        sys.stderr.write(f"\r[{'#' * fill}{'.' * (30 - fill)}] {parts}  {time.monotonic() - wall0:.0f} s ")
+        sys.stderr.flush()
+
+    result = saves.run(seed=args.seed, n_shots=args.shots, progress=progress)
+    sys.stderr.write("\n")
+    summary = saves_report.summary(result)
+    print(saves_report.format_table(summary))
+    if args.json:
+        saves_report.write_json(summary, args.json)
+    if args.png:
+        from kerberos.bench import saves_plot
+
+        saves_plot.draw_all(result, summary, args.png)
     return 0
 
 

@@ -16,7 +16,7 @@ class PlannerActor(Actor):
 
     def __init__(self, cfg) -> None:
         super().__init__(cfg)
-        self.core = Planner(cfg.field, cfg.robot, cfg.planner)
+        self.core = Planner(cfg.field, cfg.robot, cfg.planner, cfg.rps.track.min_points)
         self.phase = "playing"  # a robot that hears no coach plays
         self.base = base_pose(cfg.field, cfg.planner)
 

@@ -32,7 +32,11 @@ class RPSConfig:
     ball_ttl_s: float = 0.5  # an observation is valid this long after its capture
     team_ball_ttl_s: float = 1.0  # a team ball (another robot's, via the coach) this long
     stereo_hold_s: float = 0.08  # a fisheye ball does not override a stereo one this young
-    merge: str = "priority"  # "priority" (seed 5.1.7) or "weighted" (fuse fisheye into stereo)
+    # "priority" (seed 5.1.7: a fisheye ball never overrides a stereo one younger than
+    # stereo_hold_s, so at 25 Hz the fisheye is unused while the stereo sees the ball) or
+    # "weighted" (fuse fisheye into the stereo track by inverse variance: twice the points; a
+    # ball kicked from rest was moving with the right speed 40 ms sooner, measured)
+    merge: str = "weighted"
     stereo_rel_sigma: float = 0.10  # stereo error ~10% of the distance (seed 4.3.6)
     fisheye_rel_sigma: float = 0.10  # fisheye radius error ~10% on the ground (seed 4.4.3)
     min_sigma_m: float = 0.02
@@ -82,6 +86,7 @@ class RPSBall(RPSObject):
         self.track = track
         self.stereo_t_ns: int | None = None
         self.stereo_sigma_m = 0.0
+        self.stereo_z_m = 0.0  # the newest stereo sighting's height
 
 
 class RPSSelf:
@@ -203,12 +208,17 @@ class RPS:
         xyz, sigma, ball = self._to_global(msg), self._sigma(msg), self.ball
         if msg.source == "stereo":
             if ball.stereo_t_ns is None or msg.t_ns > ball.stereo_t_ns:
-                ball.stereo_t_ns, ball.stereo_sigma_m = msg.t_ns, sigma
+                ball.stereo_t_ns, ball.stereo_sigma_m, ball.stereo_z_m = msg.t_ns, sigma, xyz[2]
             return self._use(msg, xyz, sigma)
         predicted = ball.track.predict(msg.t_ns) if ball.track.ready else None
         r = self.field.ball_radius_m
-        if predicted is not None and predicted[2] > r + self.cfg.track.airborne_margin_m:
-            self.counts["untrusted"] += 1  # a ball in the air projects wrongly on the floor
+        airborne = r + self.cfg.track.airborne_margin_m
+        # a ball in the air projects wrongly on the floor: the track says so, or (before a young
+        # track knows) the newest stereo sighting, seen within the TimeToLive, was that high
+        stereo_high = (ball.stereo_t_ns is not None and ball.stereo_z_m > airborne
+                       and msg.t_ns - ball.stereo_t_ns < self.cfg.ball_ttl_s * _NS)
+        if (predicted is not None and predicted[2] > airborne) or stereo_high:
+            self.counts["untrusted"] += 1
             return False
         hold_ns = int(self.cfg.stereo_hold_s * _NS)
         if ball.stereo_t_ns is not None and msg.t_ns - ball.stereo_t_ns < hold_ns:
@@ -260,6 +270,7 @@ class RPS:
         else:
             source, xyz = "none", ball.xyz_m  # the last known position, for the logs
         vel = ball.track.velocity() if valid else (0.0, 0.0, 0.0)
+        unc = _uncertainty_fields(ball.track.uncertainty(t_ns) if valid else None)
         x, y, th = self.me.pose_at(t_ns)
         return WorldState(
             t_ns=t_ns, obs_source=obs_source, obs_frame_seq=obs_seq,
@@ -272,4 +283,19 @@ class RPS:
             ball_ttl_s=_clamp(ball.ttl_s(now_ns), 100.0), ball_age_s=min(ball.age_s(now_ns), 1e6),
             self_x_m=_clamp(x, _POS_LIMIT), self_y_m=_clamp(y, _POS_LIMIT), self_theta_rad=th,
             self_v_mps=_clamp(self.me.v_mps, _VEL_LIMIT), pan_rad=float(self.pan_rad),
-            cause_camera=cause[0], cause_seq=cause[1], cause_t_ns=cause[2])
+            cause_camera=cause[0], cause_seq=cause[1], cause_t_ns=cause[2], **unc)
+
+
+_VAR_LIMIT = 1e4  # WorldState variance range
+
+
+def _uncertainty_fields(u) -> dict:
+    """WorldState's uncertainty fields of a track's ``Uncertainty`` (zeros when there is none)."""
+    if u is None:
+        return {}
+    var = [min(max(v, 0.0), _VAR_LIMIT) for v in (*u.var_m2, *u.var_v_m2ps2)]
+    cov = [_clamp(c, _VAR_LIMIT) for c in u.cov_m2ps]
+    return dict(ball_var_x_m2=var[0], ball_var_y_m2=var[1], ball_var_z_m2=var[2], ball_var_vx_m2ps2=var[3],
+                ball_var_vy_m2ps2=var[4], ball_var_vz_m2ps2=var[5], ball_cov_x_vx_m2ps=cov[0],
+                ball_cov_y_vy_m2ps=cov[1], ball_cov_z_vz_m2ps=cov[2], ball_track_age_s=min(u.age_s, 1e6),
+                ball_track_points=u.points)

@@ -97,6 +97,18 @@ def test_late_frames_and_airborne_fisheye_are_not_used():
     assert ws.ball_z_m > 0.5 and ws.ball_x_m == pytest.approx(-1.0 - 3 * 0.25, abs=1e-3)
 
 
+def test_a_fisheye_ball_is_not_used_while_the_stereo_just_saw_it_high():
+    """Before a young track knows the ball flies, the newest stereo height does: a low lob's
+    fisheye sightings (on the floor, and wrong) do not enter its track."""
+    rps = make_rps(merge="weighted")
+    rps.on_ball(obs("stereo", T0, -2.0, 0.5, 0.35), T0)  # one stereo sighting, 0.35 m high
+    ws = rps.on_ball(obs("fisheye", T0 + 20 * MS, -2.3, 0.6), T0 + 20 * MS)
+    assert rps.counts["untrusted"] == 1 and ws.ball_source == "prediction"
+    rps.on_ball(obs("stereo", T0 + 40 * MS, -2.2, 0.5, 0.11), T0 + 40 * MS)  # down again: used again
+    rps.on_ball(obs("fisheye", T0 + 60 * MS, -2.25, 0.5), T0 + 60 * MS)
+    assert rps.counts["untrusted"] == 1
+
+
 def test_weighted_merge_fuses_by_inverse_variance():
     rps = make_rps(merge="weighted")
     for i in range(3):
@@ -146,4 +158,16 @@ def test_world_state_carries_track_self_and_pan():
     assert ws.pan_rad == -1.2
     later = rps.state(T0 + 265 * MS)
     assert later.ball_source == "prediction" and later.t_ns == T0 + 265 * MS
-    assert later.ball_x_m == pytest.approx(-1.0 - 2.0 * 0.265)
+    # carried on from the newest point (0.165 s), rolling friction slowing it a little
+    assert -1.0 - 2.0 * 0.265 < later.ball_x_m < -1.0 - 2.0 * 0.265 + 0.01
+
+
+def test_world_state_carries_the_balls_uncertainty_and_the_tracks_age():
+    rps = make_rps()
+    states = [rps.on_ball(obs("stereo", T0 + k * 40 * MS, -2.0 - 0.16 * k, 0.5, sigma=0.02), T0 + k * 40 * MS)
+              for k in range(8)]
+    first, last = states[1], states[-1]
+    assert last.ball_track_points == 8 and last.ball_track_age_s == pytest.approx(0.28)
+    assert 0 < last.ball_var_y_m2 < 0.02 ** 2 and 0 < last.ball_var_vy_m2ps2 < first.ball_var_vy_m2ps2
+    gone = rps.state(T0 + 5 * 1_000_000_000)
+    assert not gone.ball_valid and gone.ball_var_x_m2 == 0.0 and gone.ball_track_points == 0
