@@ -1,0 +1,168 @@
+"""Fault-injection scenarios with real traffic: a realtime match, a headless coach, a link that fails.
+
+The same scenarios run on two kinds of link: network namespaces joined by a veth pair with
+nftables dropping packets (``NamespaceLink``), and a userspace relay that drops and delays
+(``ProxyLink``, for where namespaces cannot be made). Each scenario runs its own coach
+against one long match, hurts the link on a schedule, and returns what the coach saw and
+the windows of each fault (host monotonic seconds: namespaces share the host's clock).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from tests.support.faultproxy import FaultProxy
+from tests.support.netns import TwoHosts
+from tests.support.procs import wait_exit
+
+KERBEROS = [sys.executable, "-m", "kerberos"]
+PORT = 7447
+SHOTS = 40  # about 100 s of realtime match: the scenarios take about 80 s of it
+
+
+class NamespaceLink:
+    """The robot in one namespace, the coach in another; loss by nftables in each input hook."""
+
+    kind = "namespaces"
+
+    def __init__(self, hosts: TwoHosts) -> None:
+        self.hosts = hosts
+        self.robot_listen = f"tcp/{hosts.robot_ip}:{PORT}"
+        self.coach_connect = self.robot_listen
+
+    def robot_argv(self, argv):
+        return self.hosts.argv(self.hosts.robot, argv)
+
+    def coach_argv(self, argv):
+        return self.hosts.argv(self.hosts.coach, argv)
+
+    def loss(self, percent: int, direction: str = "both") -> None:
+        into = {"both": None, "to_coach": (self.hosts.coach,), "to_robot": (self.hosts.robot,)}[direction]
+        self.hosts.loss(percent, into)
+
+    def blackout(self) -> None:
+        self.hosts.blackout()
+
+    def clear(self) -> None:
+        self.hosts.clear()
+
+
+class ProxyLink:
+    """Robot and coach on loopback, the coach's traffic through a relay that drops and delays."""
+
+    kind = "proxy"
+
+    def __init__(self, proxy: FaultProxy) -> None:
+        self.proxy = proxy
+        self.robot_listen = f"tcp/127.0.0.1:{proxy.target_port}"
+        self.coach_connect = f"tcp/127.0.0.1:{proxy.listen_port}"
+
+    def robot_argv(self, argv):
+        return argv
+
+    def coach_argv(self, argv):
+        return argv
+
+    def loss(self, percent: int, direction: str = "both") -> None:
+        self.proxy.set_loss(percent, ("to_robot", "to_coach") if direction == "both" else (direction,))
+
+    def blackout(self) -> None:
+        self.proxy.blackout()
+
+    def clear(self) -> None:
+        self.proxy.clear()
+
+
+@dataclass
+class Match:
+    """One long realtime match the scenarios share, with the credentials of its robot and coach."""
+
+    link: object
+    tmp: Path
+    robot: str = field(default_factory=lambda: f"test_{uuid.uuid4().hex[:8]}")
+    proc: subprocess.Popen | None = None
+    clean: list = field(default_factory=list)  # windows of a clean link, (t0, t1)
+    faults: dict = field(default_factory=dict)  # name -> (t0, t1)
+
+    def __post_init__(self) -> None:
+        self.users = self.tmp / "users.txt"
+        self.users.write_text(f"robot:{uuid.uuid4().hex}\ncoach:{uuid.uuid4().hex}\n")
+        os.chmod(self.users, 0o600)
+        self.out = self.tmp / "match.json"
+
+    def start(self, shots: int) -> None:
+        """The robot as its daemon runs it: one process per actor, so no actor waits on another's work."""
+        cfg = self.tmp / "robot.toml"
+        cfg.write_text(f'[bus]\nrobot = "{self.robot}"\nusers_file = "{self.users}"\nacl = true\n'
+                       f'user = "robot"\npassword_file = "{self.users}"\n')
+        self.proc = subprocess.Popen(self.link.robot_argv(
+            KERBEROS + ["sim", "--clock", "realtime", "--processes", "--shots", str(shots), "--quiet", "--config", str(cfg),
+                        "--listen", self.link.robot_listen, "--json", str(self.out)]),
+            stdout=open(self.tmp / "match.out", "wb"), stderr=open(self.tmp / "match.err", "wb"),
+            env={**os.environ, "KERBEROS_RUNTIME_DIR": str(self.tmp / "run")})
+
+    def coach(self, seconds: float, schedule: list, name: str) -> tuple[dict, float]:
+        """Run a headless coach for ``seconds``; ``schedule``: [(at_s, action)] on the link.
+
+        Returns the coach's report of this robot and the host time the coach was started.
+        """
+        assert self.proc.poll() is None, f"the match ended before the {name} scenario (SHOTS too few?)"
+        out = self.tmp / f"coach-{name}.json"
+        started = time.monotonic()
+        proc = subprocess.Popen(self.link.coach_argv(
+            KERBEROS + ["coach", "--headless", "--duration", str(seconds), "--json", str(out), "--command-every",
+                        "0.5", "--connect", self.link.coach_connect, "--user", "coach", "--password-file",
+                        str(self.users)]),
+            stdout=open(self.tmp / f"coach-{name}.out", "wb"), stderr=open(self.tmp / f"coach-{name}.err", "wb"),
+            env={**os.environ, "KERBEROS_RUNTIME_DIR": str(self.tmp / "coachrun")})
+        try:
+            for at_s, action in schedule:
+                time.sleep(max(0.0, started + at_s - time.monotonic()))
+                action()
+            assert wait_exit(proc, seconds + 30) == 0, (self.tmp / f"coach-{name}.err").read_text()
+        finally:
+            self.link.clear()
+            if proc.poll() is None:
+                proc.kill()
+        doc = json.loads(out.read_text())["robots"]
+        assert self.robot in doc, f"the coach never heard the robot: {doc.keys()}"
+        return doc[self.robot], started
+
+    def stop(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.terminate()
+            wait_exit(self.proc, 10)
+
+    def result(self, timeout_s: float = 240.0) -> dict:
+        assert wait_exit(self.proc, timeout_s) == 0, (self.tmp / "match.err").read_text()[-2000:]
+        return json.loads(self.out.read_text())
+
+
+def views_in(report: dict, t0: float, t1: float) -> np.ndarray:
+    """(receive time, age) of the views received in [t0, t1]."""
+    v = np.asarray(report["views_t_age"], dtype=float).reshape(-1, 2)
+    return v[(v[:, 0] >= t0) & (v[:, 0] <= t1)]
+
+
+def rate_median_hz(views: np.ndarray, t0: float, t1: float) -> float:
+    """Median views per whole second of [t0, t1], seconds without one counted."""
+    edges = np.arange(t0, t1 - 1.0 + 1e-9, 1.0)
+    counts = [np.count_nonzero((views[:, 0] >= e) & (views[:, 0] < e + 1.0)) for e in edges]
+    return float(np.median(counts)) if counts else 0.0
+
+
+def period_p99_ms(writes_s: list, windows: list) -> float:
+    """p99 of the intervals between the drive's wheel commands inside the windows."""
+    t = np.asarray(writes_s)
+    gaps = [np.diff(t[(t >= a) & (t <= b)]) for a, b in windows]
+    gaps = np.concatenate([g for g in gaps if g.size]) * 1e3
+    return float(np.percentile(gaps, 99))

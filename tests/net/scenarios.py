@@ -1,0 +1,100 @@
+"""The fault scenarios of the coach's link (issue: 30 % loss both ways, a 10 s blackout, loss in one
+direction only, a coach started while the loss is on), each checked against its targets and
+printed with its figures. ``tests/net/test_*.py`` run them on one kind of link each."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from tests.net.harness import Match, period_p99_ms, rate_median_hz, views_in
+
+MIN_RATE_HZ = 10.0
+MAX_AGE_P99_S = 0.5
+JOIN_S = 5.0
+CURRENT_AGAIN_S = 2.0
+LOOP_SLACK = 1.10  # the control loop's period p99 under a fault, at most this times the clean one
+
+
+def _commands_once(m: Match, report: dict, name: str) -> None:
+    """Every command of this coach acknowledged, and the robot applied each exactly once."""
+    m.sent_total = getattr(m, "sent_total", 0) + report["commands_sent"]
+    print(f"{name}: commands sent {report['commands_sent']}, acknowledged {report['commands_acked']}, "
+          f"retries {report['command_retries']}; applied by the robot in all {report['commands_applied']} "
+          f"of {m.sent_total}")
+    assert report["commands_sent"] >= 5
+    assert report["commands_acked"] == report["commands_sent"]
+    assert report["commands_applied"] == m.sent_total  # none lost, none twice
+
+
+def _fresh(report: dict, t0: float, t1: float, what: str) -> None:
+    v = views_in(report, t0, t1)
+    rate, p50, p99 = rate_median_hz(v, t0, t1), float(np.percentile(v[:, 1], 50)), float(np.percentile(v[:, 1], 99))
+    print(f"{what}: view {rate:.0f} a second (median), age p50 {p50 * 1e3:.1f} ms p99 {p99 * 1e3:.1f} ms, "
+          f"{len(v)} views in {t1 - t0:.0f} s")
+    assert rate >= MIN_RATE_HZ and p99 <= MAX_AGE_P99_S, (rate, p99)
+
+
+def loss_both_ways(m: Match) -> None:
+    times = {}
+    report, t = m.coach(18, [(3, lambda: (m.link.loss(30), times.setdefault("on", time.monotonic()))),
+                             (14, lambda: (m.link.clear(), times.setdefault("off", time.monotonic())))], "loss30")
+    m.clean.append((t + 0.5, times["on"]))
+    m.faults["loss 30 % both ways"] = (times["on"], times["off"])
+    _fresh(report, times["on"] + 1.0, times["off"], f"{m.link.kind}, 30 % loss both ways")
+    _commands_once(m, report, "30 % loss")
+
+
+def blackout(m: Match) -> None:
+    times = {}
+    report, t = m.coach(19, [(3, lambda: (m.link.blackout(), times.setdefault("on", time.monotonic()))),
+                             (13, lambda: (m.link.clear(), times.setdefault("off", time.monotonic())))], "blackout")
+    m.clean.append((t + 0.5, times["on"]))
+    m.faults["10 s blackout"] = (times["on"], times["off"])
+    v = views_in(report, times["off"], times["off"] + 6.0)
+    current = v[v[:, 1] < MAX_AGE_P99_S]
+    again = float(current[0, 0] - times["off"]) if len(current) else float("inf")
+    print(f"{m.link.kind}, 10 s blackout: the view was current again {again:.2f} s after the link came back")
+    assert again <= CURRENT_AGAIN_S
+    _commands_once(m, report, "blackout")
+
+
+def one_direction(m: Match) -> None:
+    times = {}
+    report, t = m.coach(18, [(3, lambda: (m.link.loss(30, "to_coach"), times.setdefault("a", time.monotonic()))),
+                             (9, lambda: (m.link.loss(30, "to_robot"), times.setdefault("b", time.monotonic()))),
+                             (15, lambda: (m.link.clear(), times.setdefault("off", time.monotonic())))], "one-direction")
+    m.clean.append((t + 0.5, times["a"]))
+    m.faults["30 % loss robot to coach"] = (times["a"], times["b"])
+    m.faults["30 % loss coach to robot"] = (times["b"], times["off"])
+    _fresh(report, times["a"] + 1.0, times["b"], f"{m.link.kind}, 30 % loss robot to coach only")
+    _fresh(report, times["b"] + 1.0, times["off"], f"{m.link.kind}, 30 % loss coach to robot only")
+    _commands_once(m, report, "one direction")
+
+
+def coach_started_during_loss(m: Match) -> None:
+    times = {}
+    m.link.loss(30)
+    times["on"] = time.monotonic()
+    report, t = m.coach(14, [(10, lambda: (m.link.clear(), times.setdefault("off", time.monotonic())))], "late")
+    m.faults["coach started during 30 % loss"] = (times["on"], times["off"])
+    v = views_in(report, t, times["off"])
+    joined = float(v[0, 0] - t) if len(v) else float("inf")
+    print(f"{m.link.kind}, coach started during 30 % loss: first view {joined:.2f} s after its start")
+    assert joined <= JOIN_S
+    _fresh(report, v[0, 0] + 1.0, times["off"], f"{m.link.kind}, after joining under 30 % loss")
+    _commands_once(m, report, "late coach")
+
+
+def control_loop_held(m: Match) -> None:
+    """The robot never waits on the link: its output period under each fault as on a clean link."""
+    result = m.result()
+    writes = result["control_loop"]["writes_s"]
+    clean = period_p99_ms(writes, m.clean)
+    print(f"{m.link.kind}: control loop period p99 on a clean link {clean:.1f} ms")
+    for name, window in m.faults.items():
+        p99 = period_p99_ms(writes, [window])
+        print(f"{m.link.kind}: control loop period p99 during {name}: {p99:.1f} ms ({p99 / clean:.2f} x clean)")
+        assert p99 <= clean * LOOP_SLACK, (name, p99, clean)
+    assert result["shots"] > 0 and result["lockstep_timeouts"] == 0  # the match went on

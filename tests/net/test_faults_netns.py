@@ -1,0 +1,50 @@
+"""The coach's link hurt by the kernel: robot and coach in two network namespaces, nftables
+dropping packets in each namespace's input hook. One realtime match serves every scenario,
+in order; the last checks the robot's control loop over the whole match.
+
+Needs root and nftables (``.ci/run`` installs them); skipped with the reason otherwise.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.net import scenarios
+from tests.net.harness import SHOTS, Match, NamespaceLink
+from tests.support import netns
+
+pytestmark = pytest.mark.timeout(400)
+
+
+@pytest.fixture(scope="module")
+def match(tmp_path_factory):
+    why = netns.unavailable()
+    if why:
+        pytest.skip(why)
+    with netns.TwoHosts() as hosts:
+        m = Match(NamespaceLink(hosts), tmp_path_factory.mktemp("netns"))
+        m.start(shots=SHOTS)
+        try:
+            yield m
+        finally:
+            m.stop()
+
+
+def test_loss_30_percent_both_ways(match):
+    scenarios.loss_both_ways(match)
+
+
+def test_blackout_10_s(match):
+    scenarios.blackout(match)
+
+
+def test_loss_in_one_direction(match):
+    scenarios.one_direction(match)
+
+
+def test_coach_started_during_loss(match):
+    scenarios.coach_started_during_loss(match)
+
+
+def test_control_loop_never_waits_on_the_link(match):
+    scenarios.control_loop_held(match)

@@ -1,0 +1,47 @@
+"""The same fault scenarios through a userspace relay (``tests/support/faultproxy.py``) on
+loopback: where network namespaces cannot be made, this is what still runs. The relay drops
+UDP datagrams and stalls TCP as a lost segment would; the robot and coach are unchanged.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.net import scenarios
+from tests.net.harness import SHOTS, Match, ProxyLink
+from tests.support.faultproxy import FaultProxy
+from tests.support.ports import free_port
+
+pytestmark = pytest.mark.timeout(400)
+
+
+@pytest.fixture(scope="module")
+def match(tmp_path_factory):
+    with FaultProxy(listen_port=free_port(), target_port=free_port()) as proxy:
+        m = Match(ProxyLink(proxy), tmp_path_factory.mktemp("proxy"))
+        m.start(shots=SHOTS)
+        try:
+            yield m
+        finally:
+            print(f"proxy: dropped {proxy.dropped}")
+            m.stop()
+
+
+def test_loss_30_percent_both_ways(match):
+    scenarios.loss_both_ways(match)
+
+
+def test_blackout_10_s(match):
+    scenarios.blackout(match)
+
+
+def test_loss_in_one_direction(match):
+    scenarios.one_direction(match)
+
+
+def test_coach_started_during_loss(match):
+    scenarios.coach_started_during_loss(match)
+
+
+def test_control_loop_never_waits_on_the_link(match):
+    scenarios.control_loop_held(match)
