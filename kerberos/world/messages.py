@@ -71,6 +71,12 @@ def CAUSE_CAMERA(default=MISSING):  # noqa: N802
     return choice(*CAMERAS, "none", default=default)
 
 
+# Where the RPS's ball came from: a camera, the team (the coach's forwarding), or its track alone.
+BALL_SOURCES = ("stereo", "fisheye", "network", "prediction", "none")
+# The planner's situations: the seed's table (6.2) and the project's (docs/decisions.md); idle when stopped.
+SITUATIONS = ("unknown", "far", "close", "behind", "stuck", "shot", "idle")
+
+
 # --- simulator devices (seen only by kerberos.io sim drivers and the sim itself) ---------
 
 @dataclass(frozen=True, slots=True)
@@ -185,7 +191,7 @@ class WorldState:
     obs_source: str = choice("stereo", "fisheye", "none")
     obs_frame_seq: int = SEQ()
     ball_valid: bool = flag()
-    ball_source: str = choice("stereo", "fisheye", "network", "prediction", "none")
+    ball_source: str = choice(*BALL_SOURCES)
     ball_x_m: float = POS()
     ball_y_m: float = POS()
     ball_z_m: float = POS()
@@ -221,8 +227,6 @@ class WorldState:
 
 # --- decisions and commands -------------------------------------------------------------
 
-# The planner's situations: the seed's table (6.2) and the project's (docs/decisions.md); idle when stopped.
-SITUATIONS = ("unknown", "far", "close", "behind", "stuck", "shot", "idle")
 
 
 @dataclass(frozen=True, slots=True)
@@ -380,7 +384,7 @@ class RobotView:
     self_y_m: float = POS()
     self_theta_rad: float = ANGLE()
     ball_valid: bool = flag()
-    ball_source: str = choice("stereo", "fisheye", "network", "prediction", "none")
+    ball_source: str = choice(*BALL_SOURCES)
     ball_x_m: float = POS()
     ball_y_m: float = POS()
     ball_z_m: float = POS()

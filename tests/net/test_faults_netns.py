@@ -9,7 +9,12 @@ from __future__ import annotations
 
 import pytest
 
-from tests.net import scenarios
+# The tests of every link, run on this one in this order (the last one looks back over them all).
+from tests.net.scenarios import test_loss_30_percent_both_ways  # noqa: F401, I001
+from tests.net.scenarios import test_blackout_10_s  # noqa: F401
+from tests.net.scenarios import test_loss_in_one_direction  # noqa: F401
+from tests.net.scenarios import test_coach_started_during_loss  # noqa: F401
+from tests.net.scenarios import test_control_loop_never_waits_on_the_link  # noqa: F401
 from tests.net.harness import SHOTS, Match, NamespaceLink
 from tests.support import netns
 
@@ -28,23 +33,3 @@ def match(tmp_path_factory):
             yield m
         finally:
             m.stop()
-
-
-def test_loss_30_percent_both_ways(match):
-    scenarios.loss_both_ways(match)
-
-
-def test_blackout_10_s(match):
-    scenarios.blackout(match)
-
-
-def test_loss_in_one_direction(match):
-    scenarios.one_direction(match)
-
-
-def test_coach_started_during_loss(match):
-    scenarios.coach_started_during_loss(match)
-
-
-def test_control_loop_never_waits_on_the_link(match):
-    scenarios.control_loop_held(match)
