@@ -3,6 +3,7 @@ several robots at once, and only the coach's credentials may command a robot."""
 
 import asyncio
 import json
+import math
 import subprocess
 import time
 import uuid
@@ -121,8 +122,13 @@ def test_without_the_coachs_credentials_nothing_gets_in_and_a_replayed_command_d
             time.sleep(1.0)
             after = views.wait(lambda v: True)
             assert after.phase == "playing" and after.applied == applied
-            # the coach may not command the boards nor steer the simulator: dropped by the robot
-            kicks = after.kicks_fired
+            # the coach may not command the boards nor steer the simulator: dropped by the robot.
+            # Stopped first, the keeper kicks and drives nothing itself: whatever moves now came in.
+            send(CoachCommand(t_ns=4, session=42, seq=3, boot=v.boot, command="stop", our_score=0, their_score=0))
+            held = views.wait(lambda v: v.phase == "stopped" and v.acked_seq == 3 and v.left_mps == v.right_mps == 0.0)
+            time.sleep(0.5)
+            held = views.wait(lambda v: True)
+            kicks = held.kicks_fired
             for topic, msg in (("cmd_kick", KickCommand(t_ns=1, kicker="both", duration_ms=200, cause_camera="none",
                                                          cause_seq=0, cause_t_ns=0)),
                                ("cmd_drive", DriveCommand(t_ns=1, target_x_m=0.0, target_y_m=2.0, target_theta_rad=0.0,
@@ -133,7 +139,8 @@ def test_without_the_coachs_credentials_nothing_gets_in_and_a_replayed_command_d
                     s.put(keys.key(topic, robot), codec.encode(msg))
             time.sleep(1.0)
             final = views.wait(lambda v: True)
-            assert final.kicks_fired == kicks and abs(final.self_y_m) < 1.2  # not driven out of its goal
+            assert final.kicks_fired == kicks and final.left_mps == final.right_mps == 0.0
+            assert math.hypot(final.self_x_m - held.self_x_m, final.self_y_m - held.self_y_m) < 0.05  # not driven
         finally:
             s.close()
     finally:
