@@ -97,7 +97,7 @@ def coach_started_during_loss(m: Match) -> None:
     assert joined <= JOIN_BOUND_S
     # A coach that joins during the loss may start on TCP alone; until its UDP side joins (each
     # try of its four-datagram handshake passes 24 % of the time) views queue behind TCP's
-    # retransmissions: measured 0.4-1.2 s old at p99 in 4 of 32 trials (docs/network.md). Held:
+    # retransmissions: over 0.5 s old at p99 in 5 of 33 trials, up to 1.2 s (docs/network.md). Held:
     # they keep coming, at most 2 s old; the 0.5 s target is held on the joined coach above.
     _fresh(report, v[0, 0] + 1.0, times["off"], f"{m.link.kind}, after joining under 30 % loss", age_bound_s=2.0)
     _commands_once(m, report, "late coach")
