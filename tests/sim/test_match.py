@@ -32,8 +32,7 @@ def play(overrides, scenario=SCENARIO):
 def test_short_match_with_one_process_per_actor_saves_and_localises():
     # a robot built to its drawing: the stack, uncalibrated, knows it exactly (the robot as
     # built and its calibration are tested in tests/calib/test_sim_calib.py). The seed's
-    # decisions: the project's keeper moves faster while the ball comes, and its moving-ball
-    # fixes are worse (this scenario: stereo p95 14.8 % against 6.1 %, docs/vision.md)
+    # decisions; the project's are held to the same bound below, a known failure.
     s = play({"launch.processes": True, "sim.tolerances": False, "sim.light": False, "planner.behaviour": "seed"})
     assert s["processes"] is True and s["shots"] == 3 and s["lockstep_timeouts"] == 0
     assert s["saves"] >= 1
@@ -47,6 +46,13 @@ def test_short_match_with_one_process_per_actor_saves_and_localises():
     assert s["latency_ms"]["p50"] > 0
     assert set(s["health"]) == set(ACTOR_NAMES)  # every actor process reported its counters
     assert all(h["dropped_bad"] == 0 for h in s["health"].values())
+
+
+@pytest.mark.xfail(strict=True, reason="the smooth head's pan prediction is off by up to a half-step between "
+                   "the two captures of a pair: stereo p95 14.8 % here (docs/vision.md)")
+def test_the_projects_smooth_head_localises_a_moving_ball_as_well():
+    s = play({"sim.tolerances": False, "sim.light": False})
+    assert s["stereo"]["n"] > 10 and s["stereo"]["relative"]["p95"] <= 0.10
 
 
 def test_lockstep_gives_the_same_match_twice_and_the_same_as_processes():
