@@ -8,6 +8,7 @@ its page (its ``ui`` port, the web server) unless it runs headless.
 
 from __future__ import annotations
 
+import logging
 import secrets
 
 from kerberos.actors.base import Actor, Out, WebPort
@@ -15,7 +16,10 @@ from kerberos.io import keys
 from kerberos.world.coordinator import Coordinator
 from kerberos.world.messages import ID
 
+log = logging.getLogger(__name__)
+
 PAGE_PERIOD_NS = 100_000_000  # the page is redrawn ten times a second
+START_OVER_EVERY_NS = 10_000_000_000  # a coach the robots do not hear starts its session over, at most this often
 QUIET_NS = 2_000_000_000  # headless with a duration: no new command in its last 2 s, so each sent is acknowledged
 
 
@@ -36,9 +40,12 @@ class CoordinatorActor(Actor):
         self._every_ns = int(c.command_every_s * 1e9)
         self._duration_ns = int(c.duration_s * 1e9)
         self._last_command_ns = None
+        self._bus = None
+        self._started_over_ns = None
 
     async def start(self, ctx) -> None:
         self.ui = ctx.ports.get("ui")
+        self._bus = ctx.bus  # to start over when the robots stop hearing it
 
     async def on_message(self, topic, msg, now_ns):
         if topic == "coach_view":
@@ -63,12 +70,37 @@ class CoordinatorActor(Actor):
         if self.core.started_ns is None:
             self.core.started_ns = now_ns
         self._periodic_command(now_ns)
+        self._start_over_if_unheard(now_ns)
         out = [Out("coach_cmd", cmd, {"robot": robot}) for robot, cmd in self.core.due(now_ns)]
         out += [Out("team_ball", ball, {"robot": robot}) for robot, ball in self.core.team_balls(now_ns)]
         if self.ui is not None and now_ns - self._pushed_ns >= PAGE_PERIOD_NS:
             self._pushed_ns = now_ns
             await self.ui.push(self.core.snapshot(now_ns))
         return out
+
+    def _start_over_if_unheard(self, now_ns: int) -> None:
+        """Views come but commands go unacknowledged: the link carries one way only.
+
+        Seen in CI: 20 commands, 651 tries, none applied, while views came at 19 a second; and
+        in trials, after zenoh closed a stalled TCP link under loss, zenoh itself knew no
+        subscriber of the robot's commands any more. Then the session starts over, as when it
+        opens over UDP, and the commands go again. A command only slow (behind TCP's
+        retransmissions, the subscriber known) waits twice as long before that is done.
+        """
+        if self._bus is None or (self._started_over_ns is not None
+                                 and now_ns - self._started_over_ns < START_OVER_EVERY_NS):
+            return
+        unheard = self.core.unheard(now_ns)
+        matched = {r: self._bus.has_subscribers("coach_cmd", robot=r) for r in unheard}
+        deaf = [r for r, s in unheard.items() if not matched[r] or s >= 2 * self.core.cfg.stuck_s]
+        if not deaf:
+            return
+        self._started_over_ns = now_ns
+        log.warning("robots %s do not acknowledge commands while their views come (for %s s; zenoh knows "
+                    "their command subscriber: %s): the session starts over", ", ".join(deaf),
+                    ", ".join(f"{unheard[r]:.1f}" for r in deaf), ", ".join(str(matched[r]) for r in deaf))
+        self.core.started_over(deaf)
+        self._bus.start_over()
 
     def _periodic_command(self, now_ns: int) -> None:
         """Headless measurements: a harmless command (the score) every ``coach.command_every_s``."""

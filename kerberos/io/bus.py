@@ -216,13 +216,13 @@ class Bus:
             lossy_first = any(other.zid == link.zid and other.reliability == zenoh.Reliability.BEST_EFFORT
                               for other in session.info.links())
             if lossy_first:
-                self._loop.call_soon_threadsafe(self._redeclare)
+                self._loop.call_soon_threadsafe(self._redeclare, session)
         except (RuntimeError, zenoh.ZError):
             pass  # closing
 
-    def _redeclare(self) -> None:
-        if self._session is None:
-            return
+    def _redeclare(self, session) -> None:
+        if self._session is not session or session is None:
+            return  # closed, or started over since
         for sub in self._subs:
             sub.declare(self._session)
         self.redeclarations += 1
@@ -236,6 +236,15 @@ class Bus:
         self.reopens += 1
         log.info("the link opened over UDP, where its declarations may be lost: session started over (%d of %d)",
                  self.reopens, REOPEN_TRIES)
+        self.start_over()
+
+    def start_over(self) -> None:
+        """Close the session and open a new one, every subscription and token declared again.
+
+        For a side that may (the coach): its transports, links and declarations all new.
+        """
+        if self._session is None:
+            return
         self._close_session()
         self._open_session()
         for decl in (*self._subs, *self._tokens):

@@ -56,7 +56,7 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
     Topic("health", "kerberos/{robot}/health/{actor}", m.ActorHealth, "sensor", "data_low", 16, producer="runner"),
     Topic("alive", "kerberos/{robot}/alive/{actor}", None, "liveliness", "data_low", producer="runner"),
     Topic("game_state", "kerberos/{robot}/game/state", m.GameState, "sensor", "data", 2),
-    Topic("coach_view", "kerberos/{robot}/coach/view", m.RobotView, "sensor", "data_low", 4, lossy=True),
+    Topic("coach_view", "kerberos/{robot}/coach/view", m.RobotView, "sensor", "data_low", 32, lossy=True),
     Topic("thumbnail", "kerberos/{robot}/coach/thumbnail", m.Thumbnail, "sensor", "background", 1, lossy=True),
     Topic("team_ball", "kerberos/{robot}/coach/team_ball", m.TeamBall, "sensor", "data_low", 1, lossy=True,
           producer="coach"),

@@ -37,6 +37,7 @@ class CoordinatorConfig:
     team_ball_max_age_s: float = 1.0  # an older sighting is not forwarded
     stale_s: float = 1.0  # a robot not heard this long is shown as stale
     stats_window_s: float = 5.0  # link loss and latency over this window
+    stuck_s: float = 3.0  # a command unacknowledged this long while the robot's views come: not heard
 
 
 @dataclass
@@ -68,6 +69,7 @@ class Outbox:
         self.next_seq = 1
         self.pending: OrderedDict[int, tuple[CoachCommand, int]] = OrderedDict()  # seq -> (cmd, last sent)
         self.sent = self.acked = self.retries = 0
+        self.ack_delays_s: list[float] = []  # first send to acknowledgement, every acknowledged command
 
     def add(self, command: str, our: int, their: int, now_ns: int) -> None:
         cmd = CoachCommand(t_ns=now_ns, session=self.session, seq=self.next_seq, boot=self.boot,
@@ -76,10 +78,11 @@ class Outbox:
         self.sent += 1
         self.pending[cmd.seq] = (cmd, -1)
 
-    def ack(self, acked_seq: int) -> None:
+    def ack(self, acked_seq: int, now_ns: int) -> None:
         for seq in [s for s in self.pending if s <= acked_seq]:
-            del self.pending[seq]
+            cmd, _ = self.pending.pop(seq)
             self.acked += 1
+            self.ack_delays_s.append((now_ns - cmd.t_ns) / _NS)
 
     def due(self, now_ns: int, retry_ns: int) -> list[CoachCommand]:
         out = []
@@ -138,6 +141,8 @@ class RobotEntry:
     health: dict[str, tuple[ActorHealth, int]] = field(default_factory=dict)  # actor -> (health, heard)
     ball_heard_ns: int = 0
     joined_ns: int = 0
+    start_overs: int = 0  # the coach's session started over because this robot did not hear it
+    heard_since_ns: int = 0  # views have come with no gap over ``stale_s`` since then
 
 
 class Coordinator:
@@ -157,7 +162,7 @@ class Coordinator:
         if r is None:
             r = self.robots[view.robot] = RobotEntry(view.robot, view, now_ns, LinkStats(int(self.cfg.stats_window_s * _NS)),
                                                      Outbox(self.session, view.boot), deque(maxlen=self.cfg.path_points),
-                                                     joined_ns=now_ns)
+                                                     joined_ns=now_ns, heard_since_ns=now_ns)
             self._sync(r, now_ns)
         elif view.boot != r.view.boot:  # the robot restarted: its ledger is new, its game too
             r.outbox = Outbox(self.session, view.boot)
@@ -165,13 +170,15 @@ class Coordinator:
         elif view.seq <= r.view.seq:
             self.ignored_views += 1
             return False
+        if now_ns - r.heard_ns > self.cfg.stale_s * _NS:
+            r.heard_since_ns = now_ns  # heard again after a gap: what waited during it is not stuck
         r.view, r.heard_ns = view, now_ns
         r.link.add(now_ns, view)
         r.path.append((round(view.self_x_m, 3), round(view.self_y_m, 3)))
         if view.ball_valid and view.ball_source in OWN_SOURCES:
             r.ball_heard_ns = now_ns
         if view.coach_session == self.session:
-            r.outbox.ack(view.acked_seq)
+            r.outbox.ack(view.acked_seq, now_ns)
         return True
 
     def on_health(self, health: ActorHealth, now_ns: int) -> None:
@@ -196,6 +203,25 @@ class Coordinator:
         """(robot, command) to send now: new ones, and those unacknowledged for ``retry_s``."""
         retry_ns = int(self.cfg.retry_s * _NS)
         return [(r.name, c) for r in self.robots.values() for c in r.outbox.due(now_ns, retry_ns)]
+
+    def unheard(self, now_ns: int) -> dict[str, float]:
+        """Robots that the coach hears but that do not hear it, with how long (s): their views
+        have come all along (no gap over ``stale_s``) while a command went unacknowledged for
+        at least ``stuck_s``, through ``stuck_s / retry_s`` tries. The link carries one way."""
+        stale_ns = int(self.cfg.stale_s * _NS)
+        out = {}
+        for r in self.robots.values():
+            if now_ns - r.heard_ns > stale_ns or not r.outbox.pending:
+                continue
+            oldest_ns = next(iter(r.outbox.pending.values()))[0].t_ns
+            stuck_s = (now_ns - max(oldest_ns, r.heard_since_ns)) / _NS
+            if stuck_s >= self.cfg.stuck_s:
+                out[r.name] = stuck_s
+        return out
+
+    def started_over(self, robots: list[str]) -> None:
+        for name in robots:
+            self.robots[name].start_overs += 1
 
     def team_balls(self, now_ns: int) -> list[tuple[str, TeamBall]]:
         """At ``team_ball_hz``: to every robot, the freshest ball another robot sees."""
@@ -272,8 +298,15 @@ class Coordinator:
                 "view_age_p99_s": round(float(np.nanpercentile(ages, 99)), 4),
                 "commands_sent": r.outbox.sent, "commands_acked": r.outbox.acked,
                 "commands_applied": r.view.applied, "command_retries": r.outbox.retries,
+                "start_overs": r.start_overs,
+                "command_ack_p50_s": _percentile(r.outbox.ack_delays_s, 50),
+                "command_ack_max_s": round(max(r.outbox.ack_delays_s), 3) if r.outbox.ack_delays_s else None,
                 "link": {"loss": round(r.link.loss(), 3), "latency_ms": round(r.link.latency_s() * 1e3, 2)},
                 # every view: when it came (the coach's monotonic clock, s) and how old it was (s)
                 "views_t_age": [[round(t / _NS, 3), round(a, 4)] for t, a in zip(r.link.received_ns, r.link.ages_s)],
             }
         return out
+
+
+def _percentile(values: list, q: float) -> float | None:
+    return round(float(np.percentile(values, q)), 3) if values else None

@@ -68,6 +68,36 @@ async def test_two_sessions_exchange_typed_messages_and_drop_bad_payloads():
         assert len(inbox) == 0  # nothing bad reached the inbox
 
 
+async def _until_heard(sender: Bus, inbox: Inbox) -> bool:
+    for _ in range(100):
+        sender.publish("health", health("probe"), actor="probe")
+        if len(inbox):
+            return True
+        await asyncio.sleep(0.05)
+    return False
+
+
+@pytest.mark.asyncio
+async def test_a_session_started_over_is_heard_and_hears_again_with_every_declaration_renewed():
+    a_cfg, b_cfg = _pair()
+    async with Bus(a_cfg) as a, Bus(b_cfg) as b:
+        heard_by_b, heard_by_a = Inbox(), Inbox()
+        b.subscribe("health", heard_by_b)
+        a.subscribe("health", heard_by_a, actor="back")
+        assert await _until_heard(a, heard_by_b)
+        old = b.session
+        b.start_over()
+        assert b.session is not old
+        heard_by_b.clear()
+        assert await _until_heard(a, heard_by_b)  # its subscription was declared on the new session
+        for _ in range(100):  # and what it publishes reaches the other side
+            b.publish("health", health("back"), actor="back")
+            if len(heard_by_a):
+                break
+            await asyncio.sleep(0.05)
+        assert len(heard_by_a)
+
+
 @pytest.mark.asyncio
 async def test_publishing_the_wrong_type_is_our_bug():
     a_cfg, _ = _pair()

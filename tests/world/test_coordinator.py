@@ -32,6 +32,27 @@ def test_commands_are_sent_again_until_acknowledged():
     assert c.snapshot(600 * MS)["game"]["phase"] == "stopped"
 
 
+def test_a_robot_heard_that_does_not_hear_the_coach_is_named_once_its_command_waited_stuck_s():
+    c = Coordinator(CoordinatorConfig(retry_s=0.2, stuck_s=3.0, stale_s=1.0), SESSION)
+    c.on_view(view(seq=1), 0)
+    c.command("stop", 100 * MS)
+    seq = 1
+    for t in range(100, 3100, 40):  # views keep coming, none acknowledges
+        seq += 1
+        c.on_view(view(seq=seq, t_ns=t * MS), t * MS)
+        c.due(t * MS)
+        assert c.unheard(t * MS) == {}  # not yet 3 s
+    assert c.unheard(3100 * MS) == {"k1": 3.0}
+    assert c.unheard(4200 * MS) == {}  # no view for over a second: that robot is gone, not deaf
+    for t in range(4300, 7300, 40):
+        seq += 1
+        c.on_view(view(seq=seq, t_ns=t * MS), t * MS)
+        assert c.unheard(t * MS) == {}  # heard again: what waited in the gap counts from 4.3 s
+    assert c.unheard(7300 * MS) == {"k1": 3.0}
+    c.on_view(view(seq=seq + 1, t_ns=7400 * MS, acked=1), 7400 * MS)
+    assert c.unheard(9000 * MS) == {} and c.robots["k1"].outbox.ack_delays_s == [7.3]
+
+
 def test_a_restarted_robot_gets_the_game_anew_with_its_new_boot():
     c = Coordinator(CoordinatorConfig(), SESSION)
     c.on_view(view(seq=1, boot=3), 0)
