@@ -11,17 +11,24 @@ unless configured: peers find each other through ``listen``/``connect`` endpoint
 
 A session that connects with UDP companions (``kerberos.io.link``) may open its transport on
 the UDP link when, under loss, that handshake wins the race with TCP's. What zenoh sends on a
-new transport (each side's interest in the other's declarations, and the declarations) then
-goes best effort and may be lost for good: the peer would never send what we subscribed to,
-nor we what it did (seen: a coach started during 30% loss heard nothing in 3-4 of 10 tries).
-Two cures, measured in docs/network.md:
+new transport (the declarations) then goes best effort and may be lost: the peer would never
+send what we subscribed to, nor we what it did. Cures, measured in docs/network.md:
 
-- a side that may start over (``reopen_lossy_first``: the coach, a watcher) closes such a
-  session at once and opens a new one, up to ``REOPEN_TRIES`` times, its subscriptions and
-  liveliness tokens declared again on the new one;
-- a side that must not (the robot), or one out of tries, declares its subscriptions again
-  when a reliable link joins (``redeclarations`` counts it): undeclared and declared anew, as
-  zenoh sends nothing for a second subscriber on a key the session already has.
+- a side that listens for a stream (``start_over_if_unheard``: the coach) declares its
+  subscriptions again every ``REDECLARE_S`` until a robot's sample arrives (what robots
+  publish can reach it only from a peer), up to ``REDECLARE_TRIES`` times, and then starts
+  its session over (``start_over``: a new session, everything declared on it again):
+  redeclaring alone left 2 of 16 coaches deaf for good. Keeping the UDP transport is what makes a coach
+  join fast under loss: starting over at once whenever UDP won (this module's first cure)
+  threw away working transports, and a new TCP connect waits out SYN retransmissions (1 s,
+  then 3 s): 16 coaches started during 30 % loss joined in median 2.9 s, max 8.6 s that way;
+  1.3 s, max 3.4 s this way;
+- a side that must not start over (the robot) declares its subscriptions again when a
+  reliable link joins a transport that UDP alone carried (opened over UDP, or its TCP link
+  closed under loss; ``redeclarations`` counts it): undeclared and declared anew, as zenoh
+  sends nothing for a second subscriber on a key the session already has. Only then: a
+  subscription redeclared loses what is published until the peer hears it again (seen: the
+  first second of a coach's views on a busy machine, when every join redeclared).
 """
 
 from __future__ import annotations
@@ -116,19 +123,35 @@ class Inbox:
 class _Subscription:
     """One subscription of the bus: what it is, so it can be declared again."""
 
-    __slots__ = ("key_expr", "on_sample", "liveliness", "zsub")
+    __slots__ = ("key_expr", "on_sample", "liveliness", "zsub", "from_peers", "heard", "session")
 
-    def __init__(self, key_expr: str, on_sample, liveliness: bool) -> None:
+    def __init__(self, key_expr: str, on_sample, liveliness: bool, from_peers: bool = False) -> None:
         self.key_expr, self.on_sample, self.liveliness, self.zsub = key_expr, on_sample, liveliness, None
+        self.from_peers = from_peers  # only a peer publishes it here: hearing it means a peer hears us
+        self.heard = 0  # samples through the current session (counted on zenoh's thread)
+        self.session = None
 
     def declare(self, session: zenoh.Session) -> None:
         # the old one goes first: zenoh sends nothing for a second subscriber on the same key
         # of a session, nor for the first one leaving while the second remains
         self.undeclare()
+        if session is not self.session:
+            self.session, self.heard = session, 0
+
+        def on(sample, session=session) -> None:
+            if self.session is session:
+                self.heard += 1
+            self.on_sample(sample)
+
         if self.liveliness:
-            self.zsub = session.liveliness().declare_subscriber(self.key_expr, self.on_sample, history=True)
+            self.zsub = session.liveliness().declare_subscriber(self.key_expr, on, history=True)
         else:
-            self.zsub = session.declare_subscriber(self.key_expr, self.on_sample)
+            self.zsub = session.declare_subscriber(self.key_expr, on)
+
+    def detach(self):
+        """The zenoh subscriber of the current session, left declared (for ``Bus.start_over``)."""
+        zsub, self.zsub = self.zsub, None
+        return zsub
 
     def undeclare(self) -> None:
         if self.zsub is not None:
@@ -148,13 +171,18 @@ class _Token:
         self.undeclare()
         self.ztoken = session.liveliness().declare_token(self.key_expr)
 
+    def detach(self):
+        ztoken, self.ztoken = self.ztoken, None
+        return ztoken
+
     def undeclare(self) -> None:
         if self.ztoken is not None:
             self.ztoken.undeclare()
             self.ztoken = None
 
 
-REOPEN_TRIES = 5  # sessions opened over UDP started over, then the reliable link's redeclaration
+REDECLARE_S = 0.3  # a session opened over UDP that has heard nothing declares its subscriptions again this often
+REDECLARE_TRIES = 6  # ... this many times; then it starts over (redeclaring does not cure every deaf session)
 
 
 class Bus:
@@ -167,10 +195,11 @@ class Bus:
         self._subs: list[_Subscription] = []
         self._links = None  # the link events listener, for sessions with a lossy side
         self.redeclarations = 0
-        self.reopens = 0  # sessions started over because their transport opened over UDP
-        self._seen_zids: set = set()  # peers whose transport's first link we have seen
+        self.start_overs = 0  # sessions started over (nothing heard over UDP, or asked by the actor)
+        self._links_of: dict = {}  # peer zid -> [reliable links, best-effort links] up now
         self._tokens: list[_Token] = []
         self._pubs: dict[str, zenoh.Publisher] = {}
+        self._retiring = None  # (session, its declarations) kept after a start over until the new one hears
         self._loop: asyncio.AbstractEventLoop | None = None
         self.counters = Counters()
 
@@ -188,37 +217,35 @@ class Bus:
             zenoh.init_log_from_env_or("error")
         self._open_session()
 
-    def _open_session(self) -> None:
+    def _open_session(self, again: bool = False) -> None:
+        config = self.cfg.zenoh_config()
+        if again:  # zenoh.open waits out its scouting delay (500 ms), on the loop: not when starting over
+            config.insert_json5("scouting/delay", "0")
         try:
-            self._session = zenoh.open(self.cfg.zenoh_config())
+            self._session = zenoh.open(config)
         except zenoh.ZError as exc:
             raise BusError(_bus_error_text(str(exc), self.cfg)) from None
-        self._seen_zids = set()
+        self._links_of = {}
         if self.cfg.udp_companions and (self.cfg.connect or self.cfg.listen):  # either end may see it
             self._links = self._session.info.declare_link_events_listener(self._on_link_event, history=True)
 
     def _on_link_event(self, event) -> None:  # zenoh thread
         link = event.link
-        log.info("link %s: %s -> %s (%s)", "up" if event.kind == zenoh.SampleKind.PUT else "down",
-                 link.src, link.dst, link.reliability)
-        if event.kind != zenoh.SampleKind.PUT:
-            return
-        first = link.zid not in self._seen_zids
-        self._seen_zids.add(link.zid)
-        if link.reliability != zenoh.Reliability.RELIABLE:
-            if first and self.cfg.reopen_lossy_first and self.reopens < REOPEN_TRIES:
-                self._loop.call_soon_threadsafe(self._reopen, self._session)
+        up = event.kind == zenoh.SampleKind.PUT
+        log.info("link %s: %s -> %s (%s)", "up" if up else "down", link.src, link.dst, link.reliability)
+        reliable = link.reliability == zenoh.Reliability.RELIABLE
+        first = link.zid not in self._links_of
+        counts = self._links_of.setdefault(link.zid, [0, 0])
+        lossy_only = counts[0] == 0 and counts[1] > 0  # the transport has had only best-effort links
+        counts[0 if reliable else 1] += 1 if up else -1
+        if not up:
             return
         session = self._session
-        if session is None:
-            return
-        try:
-            lossy_first = any(other.zid == link.zid and other.reliability == zenoh.Reliability.BEST_EFFORT
-                              for other in session.info.links())
-            if lossy_first:
-                self._loop.call_soon_threadsafe(self._redeclare, session)
-        except (RuntimeError, zenoh.ZError):
-            pass  # closing
+        if not reliable:
+            if first and self.cfg.start_over_if_unheard:
+                self._loop.call_soon_threadsafe(self._until_heard, session, self._heard_from_peers(), 0)
+        elif lossy_only:  # what was declared while only UDP carried the transport may be lost
+            self._loop.call_soon_threadsafe(self._redeclare, session)
 
     def _redeclare(self, session) -> None:
         if self._session is not session or session is None:
@@ -229,26 +256,73 @@ class Bus:
         log.info("a reliable link joined a transport opened over UDP: %d subscriptions declared again",
                  len(self._subs))
 
-    def _reopen(self, session) -> None:
-        """Start over on a new session (its transport opened over UDP); everything declared again."""
-        if self._session is not session or session is None:
-            return  # closed, or started over already
-        self.reopens += 1
-        log.info("the link opened over UDP, where its declarations may be lost: session started over (%d of %d)",
-                 self.reopens, REOPEN_TRIES)
-        self.start_over()
+    def _heard_from_peers(self) -> int:
+        """Samples of peers through the current session."""
+        return sum(sub.heard for sub in self._subs if sub.from_peers)
+
+    def _until_heard(self, session, heard: int, tries: int) -> None:
+        """Declare the subscriptions again until a peer's sample arrives; then start over."""
+        if self._session is not session or session is None or self._heard_from_peers() > heard:
+            if tries > 1:
+                log.info("heard over a transport opened over UDP after %d redeclarations", tries - 1)
+            return
+        if not any(sub.from_peers for sub in self._subs):
+            return  # nothing to wait for
+        if tries >= REDECLARE_TRIES:
+            log.info("nothing heard over a transport opened over UDP in %.1f s: session started over",
+                     tries * REDECLARE_S)
+            self.start_over()
+            return
+        if tries:
+            for sub in self._subs:
+                sub.declare(session)
+        self._loop.call_later(REDECLARE_S, self._until_heard, session, heard, tries + 1)
 
     def start_over(self) -> None:
-        """Close the session and open a new one, every subscription and token declared again.
+        """Open a new session and declare every subscription and token on it: new transports,
+        links and declarations (for a side that may: the coach).
 
-        For a side that may (the coach): its transports, links and declarations all new.
+        Make before break: the old session stays, still delivering what it hears, until the new
+        one has heard a peer (or ``2 * REDECLARE_TRIES * REDECLARE_S`` passed); then it is
+        closed. A start over under loss costs no gap in what arrives (duplicates may: views
+        carry sequence numbers).
         """
         if self._session is None:
             return
-        self._close_session()
-        self._open_session()
+        self.start_overs += 1
+        self._retire()
+        old = self._session
+        held = [d for d in (decl.detach() for decl in (*self._subs, *self._tokens)) if d is not None]
+        if self._links is not None:
+            held.append(self._links)
+        self._links = None
+        self._pubs.clear()
+        self._open_session(again=True)
+        self._retiring = (old, held)
         for decl in (*self._subs, *self._tokens):
             decl.declare(self._session)
+        self._loop.call_later(REDECLARE_S, self._retire_when_heard, self._session, 1)
+
+    def _retire_when_heard(self, session, tries: int) -> None:
+        if self._session is not session or self._retiring is None:
+            return  # closed, or started over again (which retired the old one)
+        if self._heard_from_peers() > 0 or tries >= 2 * REDECLARE_TRIES:
+            self._retire()
+            return
+        self._loop.call_later(REDECLARE_S, self._retire_when_heard, session, tries + 1)
+
+    def _retire(self) -> None:
+        """Close the session kept from before a start over."""
+        if self._retiring is None:
+            return
+        old, held = self._retiring
+        self._retiring = None
+        for z in held:
+            try:
+                z.undeclare()
+            except zenoh.ZError:
+                pass
+        old.close()
 
     def _close_session(self) -> None:
         for decl in (*self._subs, *self._tokens, *((self._links,) if self._links is not None else ())):
@@ -262,7 +336,8 @@ class Bus:
         self._session = None
 
     def close(self) -> None:
-        """Undeclare everything and close the session; safe to call twice."""
+        """Undeclare everything and close the session (and one kept from a start over); safe twice."""
+        self._retire()
         if self._session is None:
             return
         self._close_session()
@@ -315,10 +390,12 @@ class Bus:
             except RuntimeError:
                 pass  # loop already closed during shutdown
 
-        return self._subscribe(keys.subscription(topic, robot or self.robot, **parts), on_sample)
+        # a side that may start over is never a robot: what robots publish comes from a peer
+        from_peers = self.cfg.start_over_if_unheard and t.producer == "robot"
+        return self._subscribe(keys.subscription(topic, robot or self.robot, **parts), on_sample, from_peers=from_peers)
 
-    def _subscribe(self, key_expr: str, on_sample, liveliness: bool = False) -> _Subscription:
-        sub = _Subscription(key_expr, on_sample, liveliness)
+    def _subscribe(self, key_expr: str, on_sample, liveliness: bool = False, from_peers: bool = False) -> _Subscription:
+        sub = _Subscription(key_expr, on_sample, liveliness, from_peers)
         sub.declare(self.session)
         self._subs.append(sub)
         return sub

@@ -75,16 +75,16 @@ class BusConfig:
     acl: bool = False  # install the access rules of kerberos.io.acl (with users_file)
     open: bool = False  # serve without authentication (for generic zenoh tools): anyone may command
     udp_companions: bool = True  # every TCP endpoint gets a UDP side for best-effort traffic
-    reopen_lossy_first: bool = False  # start over a session whose transport opened over UDP (kerberos.io.bus)
+    start_over_if_unheard: bool = False  # redeclare, then start over, a session opened over UDP that hears nothing (kerberos.io.bus)
     max_links: int = 4
     # A peer silent this long is gone. Short, so a blackout of seconds (wavelan "often drops
     # down to zero", 2.3.3) ends both sides' sessions while it lasts and the link is made anew
     # the moment it is back. With zenoh's 10 s, a 10 s blackout sat on the edge: mostly the
     # session lived through it, but in 2 of 6 runs the coach heard nothing for the 6 s after it.
     lease_ms: int = 3_000
-    connect_retry_ms: int = 100  # the first retry of a connection; doubling up to ...
-    connect_retry_max_ms: int = 500
-    open_timeout_ms: int = 500  # a handshake not done by then is tried again
+    connect_retry_ms: int = 50  # the first retry of a connection; doubling up to ...
+    connect_retry_max_ms: int = 250
+    open_timeout_ms: int = 250  # a handshake not done by then is tried again
 
     def __post_init__(self) -> None:
         if not keys.NAME_RE.match(self.robot):

@@ -35,7 +35,7 @@ def coach_bus(cfg, robot: str | None = None):
         local = credentials.runtime_dir() / credentials.USERS_FILE
         if local.exists():  # this user's own matches are authenticated with these
             bus = dataclasses.replace(bus, user="coach", password_file=str(local))
-    bus = dataclasses.replace(bus, reopen_lossy_first=True)  # a coach may start over; a robot never
+    bus = dataclasses.replace(bus, start_over_if_unheard=True)  # a coach may start over; a robot never
     if bus.connect or bus.listen:
         return dataclasses.replace(bus, mode="peer")  # peer: a link to every endpoint, both sides of each
     matches = [m for m in credentials.local_matches() if robot is None or m["robot"] == robot]

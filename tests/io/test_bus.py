@@ -1,6 +1,7 @@
 """Real zenoh sessions on loopback, scouting off: typed messages, bad payloads, inbox policies."""
 
 import asyncio
+import dataclasses
 
 import msgpack
 import pytest
@@ -10,6 +11,7 @@ from kerberos.io.bus import Bus, BusConfig, Inbox
 from kerberos.io.bus import free_tcp_endpoint
 from kerberos.world.messages import PanCommand, PanState
 from tests.support.messages import NO_CAUSE, drive, health
+from tests.support.messages import robot_view as view
 
 
 def test_keys_come_from_one_table():
@@ -96,6 +98,37 @@ async def test_a_session_started_over_is_heard_and_hears_again_with_every_declar
                 break
             await asyncio.sleep(0.05)
         assert len(heard_by_a)
+        assert b.start_overs == 1
+
+
+@pytest.mark.asyncio
+async def test_a_coach_starting_over_keeps_hearing_on_its_old_session_until_the_new_one_hears():
+    a_cfg, b_cfg = _pair()
+    b_cfg = dataclasses.replace(b_cfg, start_over_if_unheard=True)  # a coach's bus
+    async with Bus(a_cfg) as a, Bus(b_cfg) as b:
+        views = Inbox()
+        b.subscribe("coach_view", views)  # what only a robot publishes: heard from a peer
+        for _ in range(100):
+            a.publish("coach_view", view(seq=1))
+            if len(views):
+                break
+            await asyncio.sleep(0.05)
+        assert len(views)
+        old = b.session
+        b.start_over()
+        assert b._retiring is not None and b._retiring[0] is old  # kept, still delivering
+        seq = 1
+        for _ in range(100):
+            seq += 1
+            a.publish("coach_view", view(seq=seq))
+            await asyncio.sleep(0.05)
+            if b._retiring is None:
+                break
+        assert b._retiring is None  # the new session heard the robot: the old one closed
+        views.clear()
+        a.publish("coach_view", view(seq=seq + 1))
+        topic, _, msg = await asyncio.wait_for(views.get(), 5)
+        assert msg.seq == seq + 1
 
 
 @pytest.mark.asyncio

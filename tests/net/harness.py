@@ -26,7 +26,7 @@ from tests.support.procs import wait_exit
 
 KERBEROS = [sys.executable, "-m", "kerberos"]
 PORT = 7447
-SHOTS = 40  # about 100 s of realtime match: the scenarios take about 80 s of it
+SHOTS = 46  # about 115 s of realtime match: the warm-up and the scenarios take about 90 s of it
 
 
 class NamespaceLink:
@@ -109,6 +109,21 @@ class Match:
                         "--listen", self.link.robot_listen, "--json", str(self.out)]),
             stdout=open(self.tmp / "match.out", "wb"), stderr=open(self.tmp / "match.err", "wb"),
             env={**os.environ, "KERBEROS_RUNTIME_DIR": str(self.tmp / "run")})
+
+    def wait_heard(self, timeout_s: float = 90.0) -> None:
+        """Until a coach over the clean link hears the robot: the match is up (its start-up,
+        ten processes on two cores, takes seconds; a scenario's clean start must be clean)."""
+        deadline = time.monotonic() + timeout_s
+        tries = 0
+        while time.monotonic() < deadline:
+            tries += 1
+            try:
+                report, _ = self.coach(2, [], f"warm-up-{tries}")
+            except AssertionError:
+                continue  # nothing heard yet
+            if report["views"] >= 10:
+                return
+        raise AssertionError(f"no coach heard the robot in {timeout_s:.0f} s")
 
     def coach(self, seconds: float, schedule: list, name: str) -> tuple[dict, float]:
         """Run a headless coach for ``seconds``; ``schedule``: [(at_s, action)] on the link.

@@ -29,6 +29,7 @@ def match(tmp_path_factory):
     with netns.TwoHosts() as hosts:
         m = Match(NamespaceLink(hosts), tmp_path_factory.mktemp("netns"))
         m.start(shots=SHOTS)
+        m.wait_heard()
         try:
             yield m
         finally:

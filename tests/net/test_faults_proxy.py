@@ -25,6 +25,7 @@ def match(tmp_path_factory):
     with FaultProxy(listen_port=free_port(), target_port=free_port()) as proxy:
         m = Match(ProxyLink(proxy), tmp_path_factory.mktemp("proxy"))
         m.start(shots=SHOTS)
+        m.wait_heard()
         try:
             yield m
         finally:

@@ -3,20 +3,10 @@
 import dataclasses
 
 from kerberos.world.coordinator import Coordinator, CoordinatorConfig
-from kerberos.world.messages import RobotView
+from tests.support.messages import robot_view as view
 
 MS = 1_000_000
 SESSION = 9
-
-
-def view(robot="k1", seq=1, t_ns=0, boot=3, acked=0, ball=None, source="stereo", age=0.05):
-    bx, by = ball or (0.0, 0.0)
-    return RobotView(t_ns=t_ns, seq=seq, robot=robot, boot=boot, self_x_m=-4.15, self_y_m=0.0, self_theta_rad=1.57,
-                     ball_valid=ball is not None, ball_source=source if ball else "none", ball_x_m=bx, ball_y_m=by,
-                     ball_z_m=0.11, ball_vx_mps=0.0, ball_vy_mps=0.0, ball_age_s=age, situation="far",
-                     target_x_m=-4.15, target_y_m=0.2, intercept_t_s=-1.0, left_mps=0.0, right_mps=0.0, kicks_fired=0,
-                     phase="playing", our_score=0, their_score=0, coach_session=SESSION, acked_seq=acked, applied=acked,
-                     actors_running=12, actors_total=12)
 
 
 def test_commands_are_sent_again_until_acknowledged():
