@@ -293,8 +293,11 @@ class Bus:
         self._retire()
         old = self._session
         held = [d for d in (decl.detach() for decl in (*self._subs, *self._tokens)) if d is not None]
-        if self._links is not None:
-            held.append(self._links)
+        if self._links is not None:  # its link events would be taken for the new session's
+            try:
+                self._links.undeclare()
+            except zenoh.ZError:
+                pass
         self._links = None
         self._pubs.clear()
         self._open_session(again=True)
