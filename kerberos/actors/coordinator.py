@@ -116,7 +116,7 @@ class CoordinatorActor(Actor):
         """Headless measurements: a harmless command (the score) every ``coach.command_every_s``."""
         if not self._every_ns or not self.core.robots:
             return
-        if self._duration_ns and now_ns - self.core.started_ns > self._duration_ns - QUIET_NS:
+        if self._duration_ns and now_ns - self.core.started_ns >= self._duration_ns - QUIET_NS:
             return
         if self._last_command_ns is None or now_ns - self._last_command_ns >= self._every_ns:
             self._last_command_ns = now_ns

@@ -9,6 +9,7 @@ the windows of each fault (host monotonic seconds: namespaces share the host's c
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import subprocess
@@ -110,6 +111,18 @@ class Match:
             stdout=open(self.tmp / "match.out", "wb"), stderr=open(self.tmp / "match.err", "wb"),
             env={**os.environ, "KERBEROS_RUNTIME_DIR": str(self.tmp / "run")})
 
+    @classmethod
+    @contextlib.contextmanager
+    def playing(cls, link, tmp: Path):
+        """A match over ``link`` for a module's scenarios: started, heard by a coach, stopped."""
+        m = cls(link, tmp)
+        m.start(shots=SHOTS)
+        try:
+            m.wait_heard()
+            yield m
+        finally:
+            m.stop()
+
     def wait_heard(self, timeout_s: float = 90.0) -> None:
         """Until a coach over the clean link hears the robot: the match is up (its start-up,
         ten processes on two cores, takes seconds; a scenario's clean start must be clean)."""
@@ -118,14 +131,14 @@ class Match:
         while time.monotonic() < deadline:
             tries += 1
             try:
-                report, _ = self.coach(2, [], f"warm-up-{tries}")
+                report, _ = self.coach(2, [], f"warm-up-{tries}", command_every_s=0)  # it commands nothing
             except AssertionError:
                 continue  # nothing heard yet
             if report["views"] >= 10:
                 return
         raise AssertionError(f"no coach heard the robot in {timeout_s:.0f} s")
 
-    def coach(self, seconds: float, schedule: list, name: str) -> tuple[dict, float]:
+    def coach(self, seconds: float, schedule: list, name: str, command_every_s: float = 0.5) -> tuple[dict, float]:
         """Run a headless coach for ``seconds``; ``schedule``: [(at_s, action)] on the link.
 
         Returns the coach's report of this robot and the host time the coach was started.
@@ -135,7 +148,7 @@ class Match:
         started = time.monotonic()
         proc = subprocess.Popen(self.link.coach_argv(
             KERBEROS + ["coach", "--headless", "--duration", str(seconds), "--json", str(out), "--command-every",
-                        "0.5", "--connect", self.link.coach_connect, "--user", "coach", "--password-file",
+                        str(command_every_s), "--connect", self.link.coach_connect, "--user", "coach", "--password-file",
                         str(self.users)]),
             stdout=open(self.tmp / f"coach-{name}.out", "wb"), stderr=open(self.tmp / f"coach-{name}.err", "wb"),
             env={**os.environ, "KERBEROS_RUNTIME_DIR": str(self.tmp / "coachrun")})

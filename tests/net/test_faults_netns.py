@@ -15,7 +15,7 @@ from tests.net.scenarios import test_blackout_10_s  # noqa: F401
 from tests.net.scenarios import test_loss_in_one_direction  # noqa: F401
 from tests.net.scenarios import test_coach_started_during_loss  # noqa: F401
 from tests.net.scenarios import test_control_loop_never_waits_on_the_link  # noqa: F401
-from tests.net.harness import SHOTS, Match, NamespaceLink
+from tests.net.harness import Match, NamespaceLink
 from tests.support import netns
 
 pytestmark = pytest.mark.timeout(400)
@@ -26,11 +26,5 @@ def match(tmp_path_factory):
     why = netns.unavailable()
     if why:
         pytest.skip(why)
-    with netns.TwoHosts() as hosts:
-        m = Match(NamespaceLink(hosts), tmp_path_factory.mktemp("netns"))
-        m.start(shots=SHOTS)
-        m.wait_heard()
-        try:
-            yield m
-        finally:
-            m.stop()
+    with netns.TwoHosts() as hosts, Match.playing(NamespaceLink(hosts), tmp_path_factory.mktemp("netns")) as m:
+        yield m

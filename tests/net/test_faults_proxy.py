@@ -13,7 +13,7 @@ from tests.net.scenarios import test_blackout_10_s  # noqa: F401
 from tests.net.scenarios import test_loss_in_one_direction  # noqa: F401
 from tests.net.scenarios import test_coach_started_during_loss  # noqa: F401
 from tests.net.scenarios import test_control_loop_never_waits_on_the_link  # noqa: F401
-from tests.net.harness import SHOTS, Match, ProxyLink
+from tests.net.harness import Match, ProxyLink
 from tests.support.faultproxy import FaultProxy
 from tests.support.ports import free_port
 
@@ -23,11 +23,6 @@ pytestmark = pytest.mark.timeout(400)
 @pytest.fixture(scope="module")
 def match(tmp_path_factory):
     with FaultProxy(listen_port=free_port(), target_port=free_port()) as proxy:
-        m = Match(ProxyLink(proxy), tmp_path_factory.mktemp("proxy"))
-        m.start(shots=SHOTS)
-        m.wait_heard()
-        try:
+        with Match.playing(ProxyLink(proxy), tmp_path_factory.mktemp("proxy")) as m:
             yield m
-        finally:
-            print(f"proxy: dropped {proxy.dropped}")
-            m.stop()
+        print(f"proxy: dropped {proxy.dropped}")
