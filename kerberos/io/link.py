@@ -84,7 +84,7 @@ class BusConfig:
     lease_ms: int = 3_000
     connect_retry_ms: int = 50  # the first retry of a connection; doubling up to ...
     connect_retry_max_ms: int = 250
-    open_timeout_ms: int = 250  # a handshake not done by then is tried again
+    open_timeout_ms: int = 500  # a handshake not done by then is tried again (250 joined faster under loss; see docs/network.md)
 
     def __post_init__(self) -> None:
         if not keys.NAME_RE.match(self.robot):
