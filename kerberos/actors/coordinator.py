@@ -19,8 +19,6 @@ from kerberos.world.messages import ID
 log = logging.getLogger(__name__)
 
 PAGE_PERIOD_NS = 100_000_000  # the page is redrawn ten times a second
-DEAF_NS = 2_000_000_000  # views come, zenoh knows no subscriber of the robot's commands: this long, then start over
-START_OVER_EVERY_NS = 5_000_000_000  # a coach the robots do not hear starts its session over, at most this often
 QUIET_NS = 2_000_000_000  # headless with a duration: no new command in its last 2 s, so each sent is acknowledged
 
 
@@ -42,8 +40,6 @@ class CoordinatorActor(Actor):
         self._duration_ns = int(c.duration_s * 1e9)
         self._last_command_ns = None
         self._bus = None
-        self._started_over_ns = None
-        self._unmatched: dict[str, int] = {}  # robot -> since when zenoh knows no subscriber of its commands
 
     async def start(self, ctx) -> None:
         self.ui = ctx.ports.get("ui")
@@ -83,34 +79,20 @@ class CoordinatorActor(Actor):
     def _start_over_if_unheard(self, now_ns: int) -> None:
         """Views come but the robot does not hear the coach: the link carries one way only.
 
-        Seen in CI: 20 commands, 651 tries, none applied, while views came at 19 a second. In
-        trials zenoh itself then knew no subscriber of the robot's commands: the robot's
-        declaration, sent best effort when the transport opened over UDP, was lost. Then the
-        session starts over (a new transport: every declaration sent again) once that has
-        lasted ``DEAF_NS`` while views came, or once a command has waited twice ``stuck_s``
-        with the subscriber known (behind TCP's retransmissions, say).
+        Seen in CI: 20 commands, 651 tries, none applied, while views came at 19 a second; in
+        trials zenoh itself then knew no subscriber of the robot's commands (its declaration,
+        sent best effort when the transport opened over UDP, was lost). A new session sends
+        every declaration again (``Coordinator.start_over`` decides when).
         """
-        if self._bus is None:
+        if self._bus is None or not self.core.robots:
             return
-        stale_ns = int(self.core.cfg.stale_s * 1e9)
-        deaf = []
-        for name, r in self.core.robots.items():
-            if now_ns - r.heard_ns > stale_ns or self._bus.has_subscribers("coach_cmd", robot=name):
-                self._unmatched.pop(name, None)
-                continue
-            if now_ns - self._unmatched.setdefault(name, now_ns) >= DEAF_NS:
-                deaf.append(name)
-        deaf += [r for r, waited_s in self.core.unheard(now_ns).items()
-                 if waited_s >= 2 * self.core.cfg.stuck_s and r not in deaf]
-        if not deaf or (self._started_over_ns is not None and now_ns - self._started_over_ns < START_OVER_EVERY_NS):
-            return
-        self._started_over_ns = now_ns
-        log.warning("robots %s do not hear the coach while their views come (their command subscriber "
-                    "unknown to zenoh, or a command unacknowledged for %.0f s): the session starts over",
-                    ", ".join(deaf), 2 * self.core.cfg.stuck_s)
-        self.core.started_over(deaf)
-        self._unmatched.clear()
-        self._bus.start_over()
+        matched = {name: self._bus.has_subscribers("coach_cmd", robot=name) for name in self.core.robots}
+        deaf = self.core.start_over(now_ns, matched)
+        if deaf:
+            log.warning("robots %s do not hear the coach while their views come (their command subscriber "
+                        "unknown to zenoh, or a command unacknowledged for %.0f s): the session starts over",
+                        ", ".join(deaf), self.core.cfg.stuck_s)
+            self._bus.start_over()
 
     def _periodic_command(self, now_ns: int) -> None:
         """Headless measurements: a harmless command (the score) every ``coach.command_every_s``."""

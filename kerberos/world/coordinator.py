@@ -37,7 +37,9 @@ class CoordinatorConfig:
     team_ball_max_age_s: float = 1.0  # an older sighting is not forwarded
     stale_s: float = 1.0  # a robot not heard this long is shown as stale
     stats_window_s: float = 5.0  # link loss and latency over this window
-    stuck_s: float = 3.0  # a command unacknowledged this long while the robot's views come: not heard
+    stuck_s: float = 6.0  # a command unacknowledged this long while the robot's views come: not heard
+    deaf_s: float = 2.0  # views come while the link knows no subscriber of the robot's commands: not heard
+    start_over_every_s: float = 5.0  # the coach starts its session over for robots not hearing it, at most this often
 
 
 @dataclass
@@ -153,6 +155,8 @@ class Coordinator:
         self.ignored_views = 0
         self.started_ns: int | None = None  # the coach's first tick: how long robots took to join
         self._team_ball_ns: int | None = None
+        self._unmatched: dict[str, int] = {}  # robot -> since when the link knows no subscriber of its commands
+        self._started_over_ns: int | None = None
 
     # --- what the robots send -------------------------------------------------------------
 
@@ -219,9 +223,27 @@ class Coordinator:
                 out[r.name] = stuck_s
         return out
 
-    def started_over(self, robots: list[str]) -> None:
-        for name in robots:
+    def start_over(self, now_ns: int, matched: dict[str, bool]) -> list[str]:
+        """The robots that do not hear this coach, for which its session should start over now
+        (then they are counted): their views come while the link has known no subscriber of
+        their commands (``matched``: zenoh's matching status per robot) for ``deaf_s``, or
+        while a command has waited ``stuck_s``; at most every ``start_over_every_s``."""
+        stale_ns = int(self.cfg.stale_s * _NS)
+        deaf = []
+        for name, r in self.robots.items():
+            if now_ns - r.heard_ns > stale_ns or matched.get(name, True):
+                self._unmatched.pop(name, None)
+            elif now_ns - self._unmatched.setdefault(name, now_ns) >= self.cfg.deaf_s * _NS:
+                deaf.append(name)
+        deaf += [r for r in self.unheard(now_ns) if r not in deaf]
+        if not deaf or (self._started_over_ns is not None
+                        and now_ns - self._started_over_ns < self.cfg.start_over_every_s * _NS):
+            return []
+        self._started_over_ns = now_ns
+        self._unmatched.clear()
+        for name in deaf:
             self.robots[name].start_overs += 1
+        return deaf
 
     def team_balls(self, now_ns: int) -> list[tuple[str, TeamBall]]:
         """At ``team_ball_hz``: to every robot, the freshest ball another robot sees."""

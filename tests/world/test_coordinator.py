@@ -43,6 +43,22 @@ def test_a_robot_heard_that_does_not_hear_the_coach_is_named_once_its_command_wa
     assert c.unheard(9000 * MS) == {} and c.robots["k1"].outbox.ack_delays_s == [7.3]
 
 
+def test_the_session_starts_over_for_a_robot_whose_command_subscriber_the_link_does_not_know():
+    c = Coordinator(CoordinatorConfig(deaf_s=2.0, start_over_every_s=5.0, stale_s=1.0), SESSION)
+    seq = 0
+    for t in range(0, 2000, 40):
+        seq += 1
+        c.on_view(view(seq=seq, t_ns=t * MS), t * MS)
+        assert c.start_over(t * MS, {"k1": t < 1000}) == []  # known at first, then not, for under 2 s
+    for t in range(2000, 3000, 40):
+        seq += 1
+        c.on_view(view(seq=seq, t_ns=t * MS), t * MS)
+        assert c.start_over(t * MS, {"k1": False}) == []
+    assert c.start_over(3000 * MS, {"k1": False}) == ["k1"]  # 2 s unknown while views came
+    assert c.start_over(5000 * MS, {"k1": False}) == []  # not again within 5 s (and no view for 2 s: gone)
+    assert c.report()["k1"]["start_overs"] == 1
+
+
 def test_a_restarted_robot_gets_the_game_anew_with_its_new_boot():
     c = Coordinator(CoordinatorConfig(), SESSION)
     c.on_view(view(seq=1, boot=3), 0)
