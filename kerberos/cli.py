@@ -373,7 +373,10 @@ def _bench_saves(args) -> int:
         sys.stderr.write(f"\r[{'#' * fill}{'.' * (30 - fill)}] {parts}  {time.monotonic() - wall0:.0f} s ")
         sys.stderr.flush()
 
-    result = saves.run(seed=args.seed, n_shots=args.shots, progress=progress)
+    def say(text: str) -> None:
+        print(f"kerberos bench saves: {text}", file=sys.stderr, flush=True)
+
+    result = saves.run(seed=args.seed, n_shots=args.shots, progress=progress, say=say)
     sys.stderr.write("\n")
     summary = saves_report.summary(result)
     print(saves_report.format_table(summary))

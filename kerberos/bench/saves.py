@@ -13,9 +13,11 @@ import multiprocessing as mp
 import os
 import queue
 import resource
+import tempfile
 import time
 import traceback
 import uuid
+from pathlib import Path
 from typing import Callable
 
 from kerberos import config as config_mod
@@ -27,11 +29,18 @@ POLL_S = 0.2
 STOP_GRACE_S = 5.0
 
 
-def bench_config(seed: int, keeper: str | None = None, robot: str | None = None, base=None):
-    """The config a bench match runs with: the suite's seed, no flank robots (the suite places its own)."""
+VISION_FILES = ("stereo_calibration", "fisheye_calibration", "color_table")
+
+
+def bench_config(seed: int, keeper: str | None = None, robot: str | None = None, base=None,
+                 vision: dict[str, str] | None = None):
+    """The config a bench match runs with: the suite's seed, no flank robots (the suite places its own).
+
+    ``vision``: the team's vision files (``team_vision``), ``{name: path}`` of ``VISION_FILES``.
+    """
     from kerberos.sim.keepers import stack_overrides
 
-    over = {"sim.seed": seed, "sim.opponents": 0}
+    over = {"sim.seed": seed, "sim.opponents": 0, **{f"vision.{k}": v for k, v in (vision or {}).items()}}
     if keeper is not None:
         over.update(stack_overrides(keeper))
     if robot is not None:
@@ -51,14 +60,24 @@ def _shot_row(rec, suite_index: int, stats: dict | None = None) -> dict:
             "keeper_path": [tuple(round(v, 3) for v in p[1:]) for p in rec.keeper_path], **(stats or {})}
 
 
-def _worker(keeper: str, seed: int, shots, on_target: dict, robot: str, out) -> None:
+def team_vision(seed: int, workdir: Path, say: Callable[[str], None] = lambda text: None) -> dict[str, str]:
+    """The vision files a team has for the bench hall's robot and light, as ``kerberos sim`` gives
+    its stack (``kerberos.sim.team_calibration``): without them a toleranced robot's stereo pair
+    is uncalibrated (its rays pass apart) and the colour table is not the hall's."""
+    from kerberos.sim.team_calibration import for_match
+
+    v = for_match(bench_config(seed), workdir, say).vision
+    return {k: getattr(v, k) for k in VISION_FILES if getattr(v, k)}
+
+
+def _worker(keeper: str, seed: int, shots, on_target: dict, robot: str, vision: dict, out) -> None:
     """One stack keeper's match over ``shots`` (a worker process); reports on ``out``."""
     from kerberos.sim.match import run_match
     from kerberos.sim.suite_play import SuitePlay
     from kerberos.stack.signals import run_command
 
     try:
-        cfg = bench_config(seed, keeper, robot)
+        cfg = bench_config(seed, keeper, robot, vision=vision)
         plays: list[SuitePlay] = []
 
         def make(*args):
@@ -103,12 +122,21 @@ def _oracle(seed: int, shots, on_target: dict, poll: Callable[[], None], progres
 
 
 def run(seed: int = 1, n_shots: int | None = None, progress: Callable[[str, int, int], None] | None = None,
-        keepers: tuple[str, ...] = KEEPERS) -> dict:
-    """Play the suite; returns what ``kerberos.bench.saves_report`` summarises."""
+        keepers: tuple[str, ...] = KEEPERS, say: Callable[[str], None] = lambda text: None) -> dict:
+    """Play the suite; returns what ``kerberos.bench.saves_report`` summarises.
+
+    ``say``: a line for each step that takes time before the shots (the team's calibration).
+    """
+    with tempfile.TemporaryDirectory(prefix="kerberos-bench-saves-") as tmp:
+        vision = team_vision(seed, Path(tmp), say) if any(k in STACK_KEEPERS for k in keepers) else {}
+        return _run(seed, n_shots, progress or (lambda *a: None), keepers, vision)
+
+
+def _run(seed: int, n_shots: int | None, progress: Callable[[str, int, int], None], keepers: tuple[str, ...],
+         vision: dict[str, str]) -> dict:
     from kerberos.sim.replay import replay
 
     wall0 = time.monotonic()
-    progress = progress or (lambda *a: None)
     cfg = bench_config(seed)
     suite = build_suite(seed, cfg.field)
     shots = play_order(stratified(suite, n_shots))
@@ -116,7 +144,7 @@ def run(seed: int = 1, n_shots: int | None = None, progress: Callable[[str, int,
     ctx = mp.get_context("spawn")
     out = ctx.Queue()
     tag = uuid.uuid4().hex[:6]
-    procs = {k: ctx.Process(target=_worker, args=(k, seed, shots, on_target, f"bench_saves_{k}_{tag}", out),
+    procs = {k: ctx.Process(target=_worker, args=(k, seed, shots, on_target, f"bench_saves_{k}_{tag}", vision, out),
                             name=f"saves-{k}", daemon=True) for k in keepers if k in STACK_KEEPERS}
     results: dict[str, dict] = {}
     errors: dict[str, str] = {}
@@ -155,6 +183,7 @@ def run(seed: int = 1, n_shots: int | None = None, progress: Callable[[str, int,
     return {"seed": seed, "shots": len(shots), "suite_size": len(suite), "classes": sorted({s.cls for s in shots}),
             "per_shot_suite": [{"index": s.index, "cls": s.cls, "on_target": on_target[s.index]} for s in shots],
             "keepers": results, "wall_s": round(time.monotonic() - wall0, 1),
+            "vision": {k: Path(v).name for k, v in vision.items()},
             "cpu_s_children": round(usage.ru_utime + usage.ru_stime, 1), "cores": os.cpu_count()}
 
 

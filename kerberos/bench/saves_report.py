@@ -52,7 +52,8 @@ def summary(result: dict) -> dict:
     oracle = keepers.get("oracle")
     saveable = {r["index"] for r in oracle["shots"] if r["on_target"] and r["outcome"] == "saved"} if oracle else set()
     out: dict = {"seed": result["seed"], "shots": result["shots"], "suite_size": result["suite_size"],
-                 "wall_s": result["wall_s"], "cores": result["cores"], "keepers": {}}
+                 "wall_s": result["wall_s"], "cores": result["cores"], "vision": result.get("vision", {}),
+                 "keepers": {}}
     for name, data in keepers.items():
         rows = data["shots"]
         block = _block(rows, saveable)
@@ -106,7 +107,9 @@ def format_table(s: dict) -> str:
     classes = list(next(iter(s["keepers"].values()))["classes"])
     head = f"{'class':<12} {'unsaveable':>10}  " + "  ".join(f"{n:<22}" for n in names)
     lines = [f"saves suite, seed {s['seed']}: {s['shots']} of {s['suite_size']} shots; "
-             "cells: saves/on target, save rate (share of the oracle's saves)", head, "-" * len(head)]
+             "cells: saves/on target, save rate (share of the oracle's saves)",
+             "stack vision: " + (", ".join(f"{k} {v}" for k, v in s.get("vision", {}).items()) or "uncalibrated"),
+             head, "-" * len(head)]
     for c in classes:
         lines.append(f"{c:<12} {s['unsaveable'].get(c, 0):>10}  "
                      + "  ".join(f"{_cell(s['keepers'][n]['classes'][c]):<22}" for n in names))

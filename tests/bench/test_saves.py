@@ -17,6 +17,9 @@ def test_the_bench_plays_every_keeper_and_writes_table_json_and_pictures(tmp_pat
     assert "oracle 2/2" in text.err  # the progress bar
     doc = json.loads(out.read_text())
     assert set(doc["keepers"]) == {"seed", "project", "oracle"}
+    # the stack keepers see with the team's calibration of the hall's robot, as in kerberos sim
+    assert doc["vision"]["stereo_calibration"].endswith("-stereo.json")
+    assert doc["vision"]["fisheye_calibration"].endswith("-fisheye.json")
     for k in doc["keepers"].values():  # the classes played (two shots: the first two), none made up
         assert "save_rate" in k and set(k["classes"]) == set(CLASSES[:2])
         assert all("save_rate" in c for c in k["classes"].values())
