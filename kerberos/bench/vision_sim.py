@@ -59,7 +59,7 @@ class _Bench:
         self.rng = np.random.default_rng([c.sim.seed, 55])
         self.head = c.robot.T_robot_head(0.0)[:3, 3]
         self.T_field_robot = g.field_from_robot(*self.pose)
-        self.stats = {"stereo": CameraStats(), "fisheye": CameraStats()}
+        self.stats = {"stereo": CameraStats(), "fisheye": CameraStats(), "fisheye_air": CameraStats()}
         r = c.robot
         self.L = np.zeros((r.stereo_height_px, r.stereo_width_px, 3), np.uint8)
         self.R = np.zeros_like(self.L)
@@ -109,19 +109,22 @@ class _Bench:
             st.miss(obs.miss)
 
     def fisheye_frame(self, xyz, vel) -> None:
+        """On the floor: the ground range's error; in the air (``fisheye_air``): the 3D error,
+        both relative to the floor distance from the robot centre."""
         rf = self.cfg.field.ball_radius_m
         self.renderer.render_fisheye(self._scene(xyz, vel), self.F)
         self.seq += 1
         obs = self.fisheye.locate(self.F, self.seq, self.seq)
         field_xyz = g.apply(self.T_field_robot, np.asarray(xyz, float))
         rng = math.hypot(xyz[0], xyz[1])
-        inside = (rng <= MAX_RANGE_M and xyz[2] <= rf + 0.05
-                  and self.body.ball_wholly_inside("fisheye", self.pose, 0.0, field_xyz, rf))
-        st = self.stats["fisheye"]
+        air = xyz[2] > rf + 0.05
+        inside = rng <= MAX_RANGE_M and self.body.ball_wholly_inside("fisheye", self.pose, 0.0, field_xyz, rf)
+        st = self.stats["fisheye_air" if air else "fisheye"]
         if not inside:
             st.other_fixes += int(obs.seen)
         elif obs.seen:
-            err = math.hypot(obs.x_m - xyz[0], obs.y_m - xyz[1])
+            err = (math.dist((obs.x_m, obs.y_m, obs.z_m), xyz) if air
+                   else math.hypot(obs.x_m - xyz[0], obs.y_m - xyz[1]))
             st.fix(rng, float(np.linalg.norm(vel)), err / rng, bearing_error_deg((obs.x_m, obs.y_m), xyz[:2]))
         else:
             st.miss(obs.miss)
@@ -180,16 +183,22 @@ class _Bench:
             self.stereo._prev_right = None
 
     def fisheye_sets(self, n_static: int, n_moving: int, progress=None) -> None:
+        """Balls on the floor (static and rolling), then a third as many still in the air, 0.25-0.9 m."""
         rf = self.cfg.field.ball_radius_m
-        for i in range(n_static + n_moving):
+        n_air = n_static // 3
+        for i in range(n_static + n_moving + n_air):
             if progress:
-                progress(i, n_static + n_moving, "fisheye")
+                progress(i, n_static + n_moving + n_air, "fisheye")
             while True:
                 d = math.exp(self.rng.uniform(math.log(0.45), math.log(MAX_RANGE_M)))
                 b = self.rng.uniform(-math.pi, math.pi)
                 p = np.array([d * math.cos(b), d * math.sin(b), rf])
                 if self.in_field(p):
                     break
+            if i >= n_static + n_moving:
+                p[2] = self.rng.uniform(0.25, 0.9)
+                self.fisheye_frame(p, np.zeros(3))
+                continue
             if i < n_static:
                 self.fisheye_frame(p, np.zeros(3))
                 continue
@@ -228,11 +237,13 @@ def run(cfg, n_static: int = 150, n_moving: int = 40, progress=None) -> dict:
             "stereo.detection_rate": st["detection_rate"],
             "fisheye.bearing_err_p95_deg": fe.get("bearing_err_deg_p95"),
             "fisheye.range_rel_p95": fe["error_rel_p95"],
-            "fisheye.detection_rate": fe["detection_rate"]}
+            "fisheye.detection_rate": fe["detection_rate"],
+            "fisheye.air.error_rel_p95": s["fisheye_air"]["error_rel_p95"],
+            "fisheye.air.detection_rate": s["fisheye_air"]["detection_rate"]}
     return {"sim": {"tolerances": cfg.sim.tolerances, "robot_seed": cfg.sim.robot_seed, "seed": cfg.sim.seed,
                     "stereo_calibration": cfg.vision.stereo_calibration,
                     "fisheye_calibration": cfg.vision.fisheye_calibration, "color_table": cfg.vision.color_table,
-                    "stereo": st, "fisheye": fe}, **flat,
+                    "stereo": st, "fisheye": fe, "fisheye_air": s["fisheye_air"]}, **flat,
             "_points": {k: v.points() for k, v in b.stats.items()}}
 
 
@@ -248,7 +259,8 @@ def format_result(r: dict) -> str:
     lines = [f"ball vision on the hall's robot (tolerances {'on' if s['tolerances'] else 'off'}, build "
              f"{s['robot_seed']}, hall seed {s['seed']}); stereo calibration {s['stereo_calibration'] or '-'}, "
              f"fisheye calibration {s['fisheye_calibration'] or '-'}, colour table {s['color_table'] or 'HSV'}"]
-    rows = format_lines("stereo", s["stereo"]) + format_lines("fisheye", s["fisheye"])
+    rows = (format_lines("stereo", s["stereo"]) + format_lines("fisheye", s["fisheye"])
+            + format_lines("fisheye_air", s["fisheye_air"]))
     width = max(len(k) for k, _ in rows)
     lines += [f"{k:<{width}}  {v}" for k, v in rows]
     for key, (op, target) in TARGETS.items():
@@ -276,14 +288,15 @@ def draw(r: dict, path) -> None:
         cv2.putText(img, f"{d} m", (px(d, 0)[0] - 8, y1 + 18), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (40, 40, 40), 1)
     cv2.line(img, px(0, 0.1), px(max_d, 0.1), (0, 0, 200), 2)
     colours = {("fisheye", "static"): (200, 160, 0), ("fisheye", "moving"): (140, 110, 0),
-               ("stereo", "static"): (0, 140, 250), ("stereo", "moving"): (40, 40, 220)}
-    for cam in ("fisheye", "stereo"):
+               ("stereo", "static"): (0, 140, 250), ("stereo", "moving"): (40, 40, 220),
+               ("fisheye_air", "static"): (160, 40, 160)}
+    for cam in ("fisheye", "fisheye_air", "stereo"):
         for d, kind, rel in r["_points"][cam]:
             col = colours.get((cam, kind))
             if col is not None:
                 cv2.circle(img, px(d, rel), 2, col, -1)
     cv2.rectangle(img, (x0, y0), (x1, y1), (40, 40, 40), 1)
     cv2.putText(img, "error/distance vs distance: stereo static orange, moving red; fisheye static cyan, moving "
-                     "dark cyan; red line: seed's 10%", (x0, h - 12), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (40, 40, 40), 1,
+                     "dark cyan, in the air purple; red line: seed's 10%", (x0, h - 12), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (40, 40, 40), 1,
                 cv2.LINE_AA)
     cv2.imwrite(str(path), img)

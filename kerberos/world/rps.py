@@ -199,8 +199,9 @@ class RPS:
         """Robot-local to field coordinates with the keeper's pose at capture time."""
         x0, y0, th = self.me.pose_at(msg.t_ns)
         c, s = math.cos(th), math.sin(th)
-        # the fisheye only knows the ground position (seed 4.4.2): the ball rolls
-        z = msg.z_m if msg.source == "stereo" else self.field.ball_radius_m
+        # the fisheye's floor fixes are at rolling height (seed 4.4.2); a ball in the air it
+        # places by its size, with the height that gives
+        z = max(msg.z_m, self.field.ball_radius_m)
         return x0 + c * msg.x_m - s * msg.y_m, y0 + s * msg.x_m + c * msg.y_m, z
 
     def _merge(self, msg: BallObservation) -> bool:
@@ -213,11 +214,13 @@ class RPS:
         predicted = ball.track.predict(msg.t_ns) if ball.track.ready else None
         r = self.field.ball_radius_m
         airborne = r + self.cfg.track.airborne_margin_m
-        # a ball in the air projects wrongly on the floor: the track says so, or (before a young
-        # track knows) the newest stereo sighting, seen within the TimeToLive, was that high
+        # a ball a little in the air still looks its floor size and projects wrongly on the floor:
+        # a floor fix is not trusted when the track says the ball flies, or (before a young track
+        # knows) the newest stereo sighting, seen within the TimeToLive, was that high
         stereo_high = (ball.stereo_t_ns is not None and ball.stereo_z_m > airborne
                        and msg.t_ns - ball.stereo_t_ns < self.cfg.ball_ttl_s * _NS)
-        if (predicted is not None and predicted[2] > airborne) or stereo_high:
+        on_floor = xyz[2] <= r + 1e-6
+        if on_floor and ((predicted is not None and predicted[2] > airborne) or stereo_high):
             self.counts["untrusted"] += 1
             return False
         hold_ns = int(self.cfg.stereo_hold_s * _NS)
@@ -228,7 +231,7 @@ class RPS:
             # inverse-variance fusion with the stereo track at the fisheye's capture time
             ws, wf = 1.0 / ball.stereo_sigma_m ** 2, 1.0 / sigma ** 2
             fused = ((ws * p + wf * q) / (ws + wf) for p, q in zip(predicted[:2], xyz[:2]))
-            xyz = (*fused, r)
+            xyz = (*fused, xyz[2])
             sigma = 1.0 / math.sqrt(ws + wf)
         return self._use(msg, xyz, sigma)
 

@@ -73,10 +73,13 @@ def test_fisheye_does_not_override_a_fresh_stereo_ball():
     assert ws.ball_source == "prediction" and ws.obs_source == "fisheye"
     assert (ws.ball_x_m, ws.ball_y_m) == pytest.approx((-2.0, 1.0))
     assert rps.counts["overridden"] == 1
-    # the stereo ball is 100 ms old: the fisheye takes over, trusted on the ground only
+    # the stereo ball is 100 ms old: the fisheye takes over, at the height it gives (a ball in
+    # the air, placed by its size); its floor fixes are at rolling height, never below
     ws = rps.on_ball(obs("fisheye", T0 + 100 * MS, -2.1, 0.9, gz=0.6), T0 + 105 * MS)
     assert ws.ball_source == "fisheye"
-    assert (ws.ball_x_m, ws.ball_y_m, ws.ball_z_m) == pytest.approx((-2.1, 0.9, 0.11))
+    assert (ws.ball_x_m, ws.ball_y_m, ws.ball_z_m) == pytest.approx((-2.1, 0.9, 0.6))
+    ws = rps.on_ball(obs("fisheye", T0 + 110 * MS, -2.1, 0.9, gz=0.0), T0 + 112 * MS)
+    assert ws.ball_z_m == pytest.approx(0.11)
     ws = rps.on_ball(obs("stereo", T0 + 110 * MS, -2.15, 0.85), T0 + 150 * MS)
     assert ws.ball_source == "stereo" and ws.ball_x_m == pytest.approx(-2.15)
 
@@ -95,6 +98,11 @@ def test_late_frames_and_airborne_fisheye_are_not_used():
     ws = lob.on_ball(obs("fisheye", T0 + 250 * MS, -3.0, 0.0), T0 + 250 * MS)
     assert ws.ball_source == "prediction" and lob.counts["untrusted"] == 1
     assert ws.ball_z_m > 0.5 and ws.ball_x_m == pytest.approx(-1.0 - 3 * 0.25, abs=1e-3)
+    # a fisheye fix in the air (placed by its size) is the lob's, and is used
+    t = 0.29
+    ws = lob.on_ball(obs("fisheye", T0 + 290 * MS, -1.0 - 3 * t, 0.0, 0.11 + 4 * t - 4.905 * t * t), T0 + 290 * MS)
+    assert ws.ball_source == "fisheye" and lob.counts["untrusted"] == 1
+    assert ws.ball_z_m == pytest.approx(0.11 + 4 * t - 4.905 * t * t)
 
 
 def test_a_fisheye_ball_is_not_used_while_the_stereo_just_saw_it_high():

@@ -72,6 +72,28 @@ def fisheye_fix(model: FisheyeModel, T_robot_cam: np.ndarray, u_px: float, v_px:
     return FisheyeFix(True, x, y, math.hypot(x, y), math.atan2(y, x))
 
 
+def distance_from_area(area_px: float, sr_per_px: float, ball_radius_m: float) -> float | None:
+    """Camera-to-centre distance of a ball seen ``area_px`` large where a pixel covers ``sr_per_px``.
+
+    The inverse of ``expected_ball_area_px``'s law: the ball subtends 2 pi (1 - cos a) sr with
+    sin a = R / D. None when the area says nothing (no pixels, or more than a half sphere).
+    """
+    omega = area_px * sr_per_px
+    c = 1.0 - omega / (2.0 * math.pi)
+    if not (omega > 0.0 and 0.0 < c < 1.0):
+        return None
+    return ball_radius_m / math.sqrt(1.0 - c * c)
+
+
+def pixel_ray(model: FisheyeModel, T_robot_cam: np.ndarray, u_px: float, v_px: float) -> np.ndarray | None:
+    """Unit ray (3,) of one fisheye pixel (sub-pixel) in the robot frame; None outside the lens."""
+    ray_cam = model.rays(np.array([[u_px, v_px]]))[0]
+    if not np.all(np.isfinite(ray_cam)):
+        return None
+    ray = robot_rays(ray_cam, T_robot_cam)
+    return ray / np.linalg.norm(ray)
+
+
 def solid_angle_per_pixel(rays: np.ndarray) -> np.ndarray:
     """Solid angle (sr) each pixel sees, from the unit rays of all pixels (H, W, 3) -> (H, W)."""
     du = np.gradient(rays, axis=1)

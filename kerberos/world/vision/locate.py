@@ -155,7 +155,15 @@ class FisheyeBallLocator:
     def __init__(self, robot: RobotConfig, field: FieldConfig, table: ColorTable, *,
                  min_area_px: int = 3, min_roundness: float = 40.0, sigma_px: float = 0.5,
                  area_ratio: tuple[float, float] = (0.25, 8.0), body_margin_m: float = 0.0,
+                 air_radius: tuple[float, float] = (1.06, 0.6), size_rel_sigma: float = 0.015,
                  calibration: FisheyeCalibration | None = None) -> None:
+        """``air_radius`` (ratio, pixels): a blob whose radius (sqrt(area / pi)) is more than
+        ratio times a floor ball's at its floor point plus the pixels is a ball in the air, placed
+        by its size. Measured: rendered balls on the floor are within 3 % of the expected radius
+        (p5-p95), blobs of drawn discs half a pixel larger; a ball 0.2 m above rolling height is
+        11-13 % larger, 0.35 m above 27 %. ``size_rel_sigma``: that distance's error, relative
+        (rendered balls 0.25-0.6 m high: 0.5-2.4 % at p95), to which a quarter pixel of the
+        radius is added (a segmentation that draws the ball half a pixel large)."""
         self.robot, self.field = robot, field
         # a calibrated OpenCV model and pose, or the drawing's; the seed's polar model
         # replaces only the last step (pixel -> floor point), masks come from the model
@@ -166,6 +174,7 @@ class FisheyeBallLocator:
         self.max_range_m = _max_range_m(field)
         self.min_area_px, self.min_roundness = min_area_px, min_roundness
         self.sigma_px, self.area_ratio = sigma_px, area_ratio
+        self.air_radius, self.size_rel_sigma = air_radius, size_rel_sigma
         self._half_body = (robot.body_length_m / 2.0 + body_margin_m, robot.body_width_m / 2.0 + body_margin_m)
         self._ball_lut = table.color_lut(Color.ORANGE)
         rays = fe.robot_rays(self.model.pixel_rays(), self.T_robot_cam)  # (H, W, 3), NaN outside the lens
@@ -176,6 +185,8 @@ class FisheyeBallLocator:
         self.valid = (lens & ~(hit & self._in_body(ground[..., 0], ground[..., 1]))).astype(np.uint8)
         self.expected_area_px = fe.expected_ball_area_px(rays, origin, field.ball_radius_m, self.max_range_m)
         self.metres_per_px = fe.ground_metres_per_pixel(ground)
+        self.sr_per_px = fe.solid_angle_per_pixel(rays)
+        self._origin = origin
 
     def _in_body(self, x_m, y_m):
         with np.errstate(invalid="ignore"):
@@ -196,8 +207,14 @@ class FisheyeBallLocator:
         return best_ball_blob(blobs, self.min_area_px, self.min_roundness)
 
     def locate(self, img: np.ndarray, t_ns: int, seq: int) -> BallObservation:
-        """Ball from one fisheye image (H, W, 3) BGR uint8. Above the horizon only the bearing
-        is known: the result is not seen, with ``bearing_rad`` set."""
+        """Ball from one fisheye image (H, W, 3) BGR uint8.
+
+        A ball on the floor is where its pixel's ray meets the floor (seed 4.4.2). A ball in the
+        air projects there too far out, and looks bigger than a ball lying at that floor point:
+        a blob larger by ``air_radius``, or above the horizon, is placed along its ray at the
+        distance its size gives. (With the seed's polar model there is no ray: above its
+        measured curve only the bearing is known, and the result is not seen, with ``bearing_rad``.)
+        """
         blob = self.ball_blob(img)
         if blob is None:
             return not_seen("fisheye", t_ns, seq)
@@ -207,15 +224,35 @@ class FisheyeBallLocator:
                              self.field.ball_radius_m, self.max_range_m)
         if fix is None:
             return not_seen("fisheye", t_ns, seq, area_px=blob.area_px, miss="outside_lens")
-        if fix.on_ground and self._in_body(fix.x_m, fix.y_m):
+        iy, ix = int(round(blob.cy_px)), int(round(blob.cx_px))
+        radius_px, floor_radius_px = math.sqrt(blob.area_px / math.pi), math.sqrt(self.expected_area_px[iy, ix] / math.pi)
+        if not fix.on_ground or radius_px > self.air_radius[0] * floor_radius_px + self.air_radius[1]:
+            return self._locate_by_size(blob, fix.bearing_rad, iy, ix, t_ns, seq, above_horizon=not fix.on_ground)
+        if self._in_body(fix.x_m, fix.y_m):
             return not_seen("fisheye", t_ns, seq, area_px=blob.area_px, miss="in_body")
-        if not fix.on_ground:
-            return not_seen("fisheye", t_ns, seq, bearing_rad=fix.bearing_rad, area_px=blob.area_px, miss="in_air")
         sigma = self.sigma_px * float(self.metres_per_px[int(round(blob.cy_px)), int(round(blob.cx_px))])
         return BallObservation(source="fisheye", frame_seq=seq, t_ns=t_ns, seen=True, x_m=fix.x_m, y_m=fix.y_m,
                                z_m=self.field.ball_radius_m, distance_m=fix.range_m, bearing_rad=fix.bearing_rad,
                                sigma_m=sigma if math.isfinite(sigma) else 0.0, blob_area_px=blob.area_px,
                                disparity_px=0.0)
+
+    def _locate_by_size(self, blob: Blob, bearing_rad: float, iy: int, ix: int, t_ns: int, seq: int,
+                        above_horizon: bool) -> BallObservation:
+        """A ball in the air: along its pixel's ray, as far as its apparent area says (above the
+        horizon, near the lens's rim, three times less sure: 10 % at the median, measured)."""
+        r = self.field.ball_radius_m
+        dist = fe.distance_from_area(blob.area_px, float(self.sr_per_px[iy, ix]), r)
+        ray = fe.pixel_ray(self.model, self.T_robot_cam, blob.cx_px, blob.cy_px)
+        if dist is None or ray is None or dist > self.max_range_m:
+            return not_seen("fisheye", t_ns, seq, bearing_rad=bearing_rad, area_px=blob.area_px, miss="in_air")
+        x, y, z = (float(c) for c in self._origin + dist * ray)
+        if z < r or self._in_body(x, y):  # bigger than a ball at rest, yet not above the floor: not the ball
+            return not_seen("fisheye", t_ns, seq, bearing_rad=bearing_rad, area_px=blob.area_px, miss="implausible")
+        return BallObservation(source="fisheye", frame_seq=seq, t_ns=t_ns, seen=True, x_m=x, y_m=y, z_m=z,
+                               distance_m=math.hypot(x, y), bearing_rad=math.atan2(y, x),
+                               sigma_m=dist * (self.size_rel_sigma + 0.25 / math.sqrt(blob.area_px / math.pi))
+                               * (3.0 if above_horizon else 1.0),
+                               blob_area_px=blob.area_px, disparity_px=0.0)
 
     def _locate_polar(self, blob: Blob, t_ns: int, seq: int) -> BallObservation:
         """Seed 4.4.2: bearing from the image centre, range from the measured curve."""

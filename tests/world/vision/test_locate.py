@@ -131,10 +131,36 @@ def test_fisheye_locates_a_drawn_ball(robot, fisheye, p):
     assert 0 < obs.sigma_m < 0.1 * r
 
 
-def test_fisheye_ball_in_the_air_gives_the_bearing_only(robot, fisheye):
-    obs = fisheye.locate(fisheye_image(robot, (1.5, 2.0, 0.85)), 0, seq=1)
-    assert not obs.seen and obs.bearing_rad == pytest.approx(math.atan2(2.0, 1.5), abs=0.02)
-    assert (obs.x_m, obs.y_m, obs.distance_m) == (0.0, 0.0, 0.0)
+@pytest.mark.parametrize("p", [(1.5, 2.0, 0.85), (1.0, -1.0, 0.4), (-2.0, 0.5, 0.6), (2.5, 0.0, 0.3)])
+def test_fisheye_places_a_ball_in_the_air_along_its_ray_by_its_size(robot, fisheye, p):
+    """Its floor point would be far out (at 0.85 m high, beyond the horizon): the blob is larger
+    than a floor ball's there, so the distance comes from its size, the direction from its ray."""
+    obs = fisheye.locate(fisheye_image(robot, p), 0, seq=1)
+    assert obs.seen and obs.bearing_rad == pytest.approx(math.atan2(p[1], p[0]), abs=0.02)
+    err = math.dist((obs.x_m, obs.y_m, obs.z_m), p)
+    assert err < 2 * obs.sigma_m and err < 0.1 * math.hypot(*p)  # drawn discs are half a pixel large
+    assert obs.z_m > 0.25
+
+
+def test_fisheye_with_the_seeds_polar_model_gives_the_bearing_only_beyond_its_curve(robot, field, table):
+    """The seed's polar model has no ray: beyond its measured curve (here 3 m) only the bearing."""
+    from kerberos.world.vision.fisheye_calib import FisheyeCalibration, PolarModel
+
+    drawing = FisheyeBallLocator(robot, field, table)
+    uv, xy = [], []
+    for k in range(24):
+        a, d = k * 2 * math.pi / 24, 0.8 + 2.2 * k / 23
+        blob = drawing.ball_blob(fisheye_image(robot, (d * math.cos(a), d * math.sin(a), 0.11)))
+        uv.append((blob.cx_px, blob.cy_px))
+        xy.append((d * math.cos(a), d * math.sin(a)))
+    m = robot.fisheye_model()
+    polar = PolarModel.fit(np.array(uv), np.array(xy), (m.cx_px, m.cy_px))
+    loc = FisheyeBallLocator(robot, field, table, calibration=FisheyeCalibration("polar", polar=polar))
+    near = loc.locate(fisheye_image(robot, (1.5, 1.0, 0.11)), 0, seq=1)
+    assert near.seen and math.hypot(near.x_m - 1.5, near.y_m - 1.0) < 0.1
+    far = loc.locate(fisheye_image(robot, (1.5, 2.0, 0.85)), 0, seq=2)
+    assert not far.seen and far.miss == "in_air"
+    assert far.bearing_rad == pytest.approx(math.atan2(2.0, 1.5), abs=0.03)
 
 
 def test_fisheye_ignores_noise_and_its_own_body(robot, fisheye):
