@@ -63,6 +63,8 @@ class StereoBallLocator:
         self.max_gap_ns = 2 * frame_period_ns
         self.size_ratio = size_ratio
         self._prev_right: tuple[int, np.ndarray, np.ndarray] | None = None
+        self._prev_right_row: tuple[int, float] | None = None  # (raw stamp, rectified row) of the last right blob
+        self.clock = st.ClockOffsetEstimator()  # right stamps minus left stamps, learnt from moving balls
         self._Pinv1, self._Pinv2 = np.linalg.inv(self._P1[:, :3]), np.linalg.inv(self._P2[:, :3])
         self._T_head_left, self._T_head_right = self.rig.T_head_left(), self.rig.T_head_right()
         self.max_gap_m, self.max_gap_rel = max_ray_gap_m, max_ray_gap_rel
@@ -87,8 +89,9 @@ class StereoBallLocator:
         synchronised: both give no observation.
         """
         blob_l, blob_r = self.ball_blob(left), self.ball_blob(right)
-        prev = self._prev_right
-        self._prev_right = None
+        prev, prev_row = self._prev_right, self._prev_right_row
+        self._prev_right = self._prev_right_row = None
+        raw_right_t_ns, right_t_ns = right_t_ns, right_t_ns - self.clock.offset_ns  # on the left camera's clock
         if blob_r is None or blob_l is None:
             return not_seen("stereo", left_t_ns, seq,
                             miss="no_blob" if blob_l is blob_r else "no_blob_left" if blob_l is None else "no_blob_right")
@@ -98,6 +101,7 @@ class StereoBallLocator:
             return not_seen("stereo", left_t_ns, seq, area_px=blob_l.area_px, miss="border")
         rl = st.rectify_blob(blob_l, self.rig.left, self._R1, self._P1)
         rr = st.rectify_blob(blob_r, self.rig.right, self._R2, self._P2)
+        self._learn_clock(rl.v_px, left_t_ns, rr.v_px, raw_right_t_ns, prev_row, pan_rate_radps)
         # widths within a pixel or two (or a fifth of the ball, for blur and noise) are no occlusion
         side = st.occlusion_side(rl, rr, max(self.min_occlusion_px, 0.2 * min(rl.width_px, rr.width_px)))
         u_right = st.corrected_right_u(rl, rr, side)
@@ -130,6 +134,16 @@ class StereoBallLocator:
                                distance_m=dist, bearing_rad=math.atan2(y, x), sigma_m=sigma,
                                blob_area_px=blob_l.area_px,
                                disparity_px=self.f_px * self.baseline_m / (depth * float(d_l @ self._axis(pan_left_rad))))
+
+    def _learn_clock(self, v_left: float, left_t_ns: int, v_right: float, right_t_ns: int,
+                     prev_row: tuple[int, float] | None, pan_rate_radps: float) -> None:
+        """Feed the clock offset estimator with this pair's rows (raw stamps: what it learns is
+        their offset), while the head holds still; keep this right row for the next pair."""
+        self._prev_right_row = (right_t_ns, v_right)
+        if prev_row is None or not 0 < right_t_ns - prev_row[0] < self.max_gap_ns or abs(pan_rate_radps) > 0.05:
+            return
+        rate = (v_right - prev_row[1]) / ((right_t_ns - prev_row[0]) / 1e9)
+        self.clock.add(rate, v_left - (v_right + rate * (left_t_ns - right_t_ns) / 1e9))
 
     def _axis(self, pan_rad: float) -> np.ndarray:
         """The left camera's optical axis in the robot frame."""

@@ -86,6 +86,43 @@ def interpolate_ray(t_target_ns: int, prev: tuple[int, np.ndarray, np.ndarray] |
     return o1 + a * (o1 - o0), d / np.linalg.norm(d)
 
 
+class ClockOffsetEstimator:
+    """The right camera's timestamp offset from the left's, from the images of a moving ball.
+
+    The cameras' clocks are not the same clock: each stamp carries its camera's own offset
+    (a few milliseconds), which no calibration board shows, since a board does not move. After
+    rectification the ball lies on the same row in both images when both are taken at the same
+    moment; moved to the left capture time along the right camera's last two rows, the right
+    row still differs from the left by ``row_rate * offset`` (rows per second of the ball in the
+    right image, times the offset). A least-squares line through (row rate, row difference)
+    pairs gives the offset as its slope (the intercept takes up what the rectification leaves).
+    Pairs fade with ``forget`` per pair, so a slow drift is followed. ``offset_ns`` is 0 until
+    ``min_pairs`` pairs with a row rate of at least ``min_rate_pxps`` were seen, and never more
+    than ``limit_ns``.
+    """
+
+    def __init__(self, min_rate_pxps: float = 30.0, min_pairs: int = 20, forget: float = 0.995,
+                 limit_ns: int = 10_000_000) -> None:
+        self.min_rate_pxps, self.min_pairs, self.forget, self.limit_ns = min_rate_pxps, min_pairs, forget, limit_ns
+        self._n = self._sx = self._sy = self._sxx = self._sxy = 0.0
+        self.pairs = 0
+        self.offset_ns = 0
+
+    def add(self, row_rate_pxps: float, row_diff_px: float) -> None:
+        """One pair: the ball's row rate in the right image and left row minus moved right row."""
+        if not abs(row_rate_pxps) >= self.min_rate_pxps or not math.isfinite(row_diff_px):
+            return
+        f = self.forget
+        self._n, self._sx, self._sy = f * self._n + 1.0, f * self._sx + row_rate_pxps, f * self._sy + row_diff_px
+        self._sxx = f * self._sxx + row_rate_pxps * row_rate_pxps
+        self._sxy = f * self._sxy + row_rate_pxps * row_diff_px
+        self.pairs += 1
+        den = self._n * self._sxx - self._sx * self._sx
+        if self.pairs >= self.min_pairs and den > 0.0:
+            slope_s = (self._n * self._sxy - self._sx * self._sy) / den
+            self.offset_ns = int(max(-self.limit_ns, min(self.limit_ns, round(slope_s * 1e9))))
+
+
 def closest_point(o1: np.ndarray, d1: np.ndarray, o2: np.ndarray,
                   d2: np.ndarray) -> tuple[np.ndarray | None, float]:
     """Midpoint of the shortest segment between two rays (unit directions), and its length.

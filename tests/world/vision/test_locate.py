@@ -207,3 +207,30 @@ def test_stereo_and_fisheye_on_rendered_frames(robot, field, table, fisheye):
         assert obs.seen and _err(obs, p) < 0.1 * obs.distance_m, dist
         f_obs = fisheye.locate(fish, k * 40 * MS, seq=k)
         assert f_obs.seen and math.hypot(f_obs.x_m - p[0], f_obs.y_m - p[1]) < 0.1 * math.hypot(p[0], p[1])
+
+
+@pytest.mark.parametrize("offset_ms", [3.0, -2.0])
+def test_stereo_learns_the_right_cameras_clock_offset_from_a_moving_ball(robot, field, table, offset_ms):
+    """The right camera's stamps run ``offset_ms`` off the left's (no board shows that): from
+    the rows of a ball moving about the view the locator learns the offset, and its fixes of
+    the moving ball get better for it."""
+    pan = robot.pan_home_rad
+
+    def at(t):
+        return (0.4 * math.sin(2 * math.pi * t / 1.6), -3.0 + 1.2 * math.sin(2 * math.pi * t / 1.1),
+                0.11 + 0.3 * abs(math.sin(2 * math.pi * t / 0.9)))
+
+    loc = StereoBallLocator(robot, field, table, frame_period_ns=PERIOD_NS)
+    errs = {}
+    for k in range(80):
+        t_left, t_right = 0.04 * k, 0.04 * k + 0.015
+        left, _ = stereo_pair(robot, at(t_left), pan)
+        _, right = stereo_pair(robot, at(t_right), pan)
+        obs = loc.locate(left, round(t_left * 1e9), right, round((t_right + offset_ms / 1e3) * 1e9), pan, pan, seq=k)
+        if obs.seen:
+            errs[k] = _err(obs, at(t_left))
+    assert loc.clock.offset_ns == pytest.approx(offset_ms * 1e6, abs=300_000)
+    first = [e for k, e in errs.items() if k < 20]
+    last = [e for k, e in errs.items() if k >= 60]
+    assert len(first) >= 15 and len(last) >= 15
+    assert sum(last) / len(last) < 0.6 * sum(first) / len(first)

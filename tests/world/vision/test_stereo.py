@@ -203,3 +203,29 @@ def test_occlusion_correction_at_the_image_border():
 def test_expected_diameter():
     assert st.expected_diameter_px(2.0, 300.0, 0.11) == pytest.approx(2 * 300 * math.tan(math.asin(0.055)))
     assert st.expected_diameter_px(0.1, 300.0, 0.11) == math.inf
+
+
+def test_the_clock_offset_is_the_slope_of_row_difference_against_row_rate():
+    """Rows of a moving ball: the right image's row, moved to the left capture on the right's
+    own stamps, differs from the left's by rate x offset; a constant difference (what the
+    rectification leaves) does not move the slope, slow rows are no evidence."""
+    rng = np.random.default_rng(4)
+    est = st.ClockOffsetEstimator(min_pairs=20)
+    for _ in range(5):
+        est.add(10.0, 3.0)  # under min_rate_pxps: ignored
+    assert est.pairs == 0 and est.offset_ns == 0
+    for i in range(19):
+        rate = rng.uniform(-400.0, 400.0)
+        est.add(rate, 0.3 + rate * 0.002 + rng.normal(0.0, 0.1))
+    assert est.offset_ns == 0  # not before min_pairs
+    for i in range(200):
+        rate = rng.uniform(-400.0, 400.0)
+        est.add(rate, 0.3 + rate * 0.002 + rng.normal(0.0, 0.1))
+    assert est.offset_ns == pytest.approx(2_000_000, abs=150_000)
+    for i in range(2000):  # the clock drifts: followed
+        rate = rng.uniform(-400.0, 400.0)
+        est.add(rate, rate * -0.001 + rng.normal(0.0, 0.1))
+    assert est.offset_ns == pytest.approx(-1_000_000, abs=150_000)
+    for i in range(100):  # never beyond the limit
+        est.add(100.0 * (1 + i % 3), 100.0 * (1 + i % 3) * 0.05)
+    assert est.offset_ns == est.limit_ns
