@@ -24,6 +24,9 @@ from kerberos import config as config_mod
 from kerberos.sim.suite import build_suite, play_order, stratified
 
 STACK_KEEPERS = ("seed", "project")
+# the oracle also plays the suite holding still this long after each shot: what a keeper that
+# needs that long to see a shot and start could save at best (the stack's own: docs/decisions.md)
+REACTIONS_S = (0.1, 0.2, 0.3)
 KEEPERS = (*STACK_KEEPERS, "oracle")
 POLL_S = 0.2
 STOP_GRACE_S = 5.0
@@ -118,7 +121,19 @@ def _oracle(seed: int, shots, on_target: dict, poll: Callable[[], None], progres
         rows.append(_shot_row(rec, shot.index, {"kicks_fired": done.kicks, "plans_tried": done.plans_tried}))
         progress("oracle", i + 1, len(shots))
         poll()
-    return {"shots": rows, "wall_s": round(time.monotonic() - t0, 1), "cpu_s": round(time.process_time() - c0, 1)}
+    reactions = {}
+    for reaction in REACTIONS_S:
+        late = oracle_keeper(cfg, reaction)
+        saved = []
+        for shot in shots:
+            if on_target[shot.index]:
+                done, _ = play_oracle(cfg, shot, late, True)
+                if done.outcome.result == "saved":
+                    saved.append(shot.index)
+            poll()
+        reactions[f"{reaction:g}"] = saved
+    return {"shots": rows, "reaction_saves": reactions, "wall_s": round(time.monotonic() - t0, 1),
+            "cpu_s": round(time.process_time() - c0, 1)}
 
 
 def run(seed: int = 1, n_shots: int | None = None, progress: Callable[[str, int, int], None] | None = None,

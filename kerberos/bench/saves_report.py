@@ -45,6 +45,9 @@ def _stack_extras(rows: list[dict]) -> dict:
             "odometry_error_deg_max": max((r.get("odometry_error_deg", 0.0) for r in rows), default=0.0)}
 
 
+OSCILLATION_KEYS = ("target", "heading")  # issue 8: "the keeper's target and heading change sign at most once per second"
+
+
 def summary(result: dict) -> dict:
     """JSON-ready: ``keepers.<k>.save_rate``, ``keepers.<k>.classes.<c>.save_rate`` and the rest."""
     keepers = result["keepers"]
@@ -69,8 +72,20 @@ def summary(result: dict) -> dict:
     out["per_shot"] = [{"index": s["index"], "cls": s["cls"], "on_target": s["on_target"],
                         **{name: f"{rows[s['index']]['outcome']}/{rows[s['index']]['end']}"
                            for name, rows in by_keeper.items()}} for s in result["per_shot_suite"]]
+    out["oracle_reaction"] = _reactions(oracle, classes)
     out["done_when"] = _done_when(out, classes)
     return out
+
+
+def _reactions(oracle: dict | None, classes: list[str]) -> dict:
+    """Saves of the oracle held still for a while after each shot, overall and per class."""
+    if not oracle or "reaction_saves" not in oracle:
+        return {}
+    cls = {r["index"]: r["cls"] for r in oracle["shots"]}
+    on = sum(r["on_target"] for r in oracle["shots"])
+    return {delay: {"saves": len(saved), "on_target": on, "save_rate": _rate(len(saved), on),
+                    "classes": {c: sum(cls[i] == c for i in saved) for c in classes}}
+            for delay, saved in oracle["reaction_saves"].items()}
 
 
 def _done_when(s: dict, classes: list[str]) -> dict:
@@ -84,7 +99,9 @@ def _done_when(s: dict, classes: list[str]) -> dict:
             "project_vs_seed_saves_per_class": beats,
             "met_project_beats_seed_every_class": all(a > b for a, b in beats.values()),
             "project_sign_changes_per_s_max": p.get("sign_changes_per_s_max"),
-            "met_no_oscillation": all(v <= MAX_SIGN_CHANGES_PER_S for v in (p.get("sign_changes_per_s_max") or {}).values()),
+            # the issue's line names the target and the heading; motion and head are reported beside
+            "met_no_oscillation": all((p.get("sign_changes_per_s_max") or {}).get(k, 0) <= MAX_SIGN_CHANGES_PER_S
+                                      for k in OSCILLATION_KEYS),
             "project_kicks_on_stuck_ball": p.get("kicks_on_stuck_ball"),
             "met_no_kick_on_stuck_ball": p.get("kicks_on_stuck_ball") == 0}
 
@@ -127,6 +144,9 @@ def format_table(s: dict) -> str:
                      f"max {k['odometry_error_m_max']} m / {k['odometry_error_deg_max']} deg, at the end "
                      f"{k['odometry_error_m_last']} m")
         lines.append(f"{n}: wall {k['wall_s']} s, cpu {k['cpu_s']} s{extra}")
+    if s.get("oracle_reaction"):
+        lines.append("oracle holding still after the shot, saves / on target: " + ", ".join(
+            f"{delay} s {v['saves']}/{v['on_target']}" for delay, v in s["oracle_reaction"].items()))
     d = s.get("done_when") or {}
     if d:
         lines.append("")
@@ -135,7 +155,7 @@ def format_table(s: dict) -> str:
         worse = [c for c, (a, b) in d["project_vs_seed_saves_per_class"].items() if a <= b]
         lines.append("project saves more than the seed in every class: "
                      + ("met" if not worse else f"not met ({', '.join(worse)})"))
-        lines.append(f"no oscillation (<= {MAX_SIGN_CHANGES_PER_S} sign change per s): "
+        lines.append(f"no oscillation (target and heading <= {MAX_SIGN_CHANGES_PER_S} sign change per s): "
                      f"{'met' if d['met_no_oscillation'] else 'not met'}; "
                      f"no kick on a stuck ball: {'met' if d['met_no_kick_on_stuck_ball'] else 'not met'}")
     lines.append(f"wall time {s['wall_s']} s on {s['cores']} cores")

@@ -72,8 +72,11 @@ class OracleShot:
 class OracleKeeper:
     """Drives a ``SimKeeper`` from the truth of a ``SimWorld``; see the module docstring."""
 
-    def __init__(self, field_cfg: FieldConfig, robot: RobotConfig, line: BaseLine) -> None:
+    def __init__(self, field_cfg: FieldConfig, robot: RobotConfig, line: BaseLine, reaction_s: float = 0.0) -> None:
+        """``reaction_s``: after the shot the keeper holds still this long before its plan starts
+        (0: the bound; more: what a keeper that needs that long to see the shot could save)."""
         self.field, self.robot, self.line = field_cfg, robot, line
+        self.reaction_ns = int(round(reaction_s * 1e9))
 
     def start_pose(self, ball_xy_m: tuple[float, float]) -> tuple[float, float, float]:
         y = self.line.bisector_y(*ball_xy_m, self.field.half_goal_width_m)
@@ -144,9 +147,11 @@ class OracleKeeper:
         """Play ``plan`` on ``world`` (mutated) until the referee (or certainty) ends the shot."""
         shot = OracleShot(None, plan, False, 0)  # type: ignore[arg-type]
         next_check = 0
+        start_ns = world.t_ns + self.reaction_ns
         while shot.outcome is None:
-            self.drive(world, plan.target_y_m, plan.brake)
-            if plan.kick and self.kick(world):
+            acting = world.t_ns >= start_ns
+            self.drive(world, plan.target_y_m if acting else None, plan.brake)
+            if acting and plan.kick and self.kick(world):
                 shot.kicks += 1
             world.advance_to(world.t_ns + PHYSICS_DT_NS)
             events = world.take_events()

@@ -17,11 +17,12 @@ from kerberos.sim.suite import SuiteShot
 from kerberos.world.base_line import BaseLine
 
 
-def oracle_keeper(cfg) -> OracleKeeper:
-    """The oracle on the seed's straight base line of ``cfg.planner`` (where it stands before a shot)."""
+def oracle_keeper(cfg, reaction_s: float = 0.0) -> OracleKeeper:
+    """The oracle on the seed's straight base line of ``cfg.planner`` (where it stands before a
+    shot); ``reaction_s``: how long it holds still after the shot (``OracleKeeper``)."""
     p, f = cfg.planner, cfg.field
     line = BaseLine(f.our_goal_line_x_m, p.base_line_dist_m, f.half_goal_width_m - p.base_end_margin_m)
-    return OracleKeeper(f, cfg.robot, line)
+    return OracleKeeper(f, cfg.robot, line, reaction_s)
 
 
 def as_suite(shots) -> list[SuiteShot]:

@@ -38,6 +38,12 @@ def test_the_oracle_alone_repeats_itself():
     one = saves.run(seed=4, n_shots=10, keepers=("oracle",))
     two = saves.run(seed=4, n_shots=10, keepers=("oracle",))
     assert one["keepers"]["oracle"]["shots"] == two["keepers"]["oracle"]["shots"]
+    assert one["keepers"]["oracle"]["reaction_saves"] == two["keepers"]["oracle"]["reaction_saves"]
     s = saves_report.summary(one)
     assert s["shots"] == 10 and s["keepers"]["oracle"]["of_saveable"] in (1.0, None)
     assert s["done_when"] == {}  # needs all three keepers
+    # held still after the shot, the oracle saves a subset of what it saves at once, fewer the longer
+    saved = {r["index"] for r in one["keepers"]["oracle"]["shots"] if r["outcome"] == "saved"}
+    late = [set(one["keepers"]["oracle"]["reaction_saves"][f"{d:g}"]) for d in saves.REACTIONS_S]
+    assert all(a <= saved for a in late) and all(len(b) <= len(a) for a, b in zip(late, late[1:]))
+    assert [s["oracle_reaction"][f"{d:g}"]["saves"] for d in saves.REACTIONS_S] == [len(a) for a in late]
