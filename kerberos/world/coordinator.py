@@ -40,6 +40,10 @@ class CoordinatorConfig:
     stuck_s: float = 6.0  # a command unacknowledged this long while the robot's views come: not heard
     deaf_s: float = 2.0  # views come while the link knows no subscriber of the robot's commands: not heard
     start_over_every_s: float = 5.0  # the coach starts its session over for robots not hearing it, at most this often
+    # a robot heard before, silent this long (longer than a link lease, 3 s): the link came back
+    # after a blackout, or not; a session kept across it may stay deaf, a new one connects anew
+    silent_s: float = 4.0
+    silent_max_s: float = 60.0  # ... tried until it has been silent this long (a robot switched off)
 
 
 @dataclass
@@ -224,13 +228,17 @@ class Coordinator:
         return out
 
     def start_over(self, now_ns: int, matched: dict[str, bool]) -> list[str]:
-        """The robots that do not hear this coach, for which its session should start over now
-        (then they are counted): their views come while the link has known no subscriber of
-        their commands (``matched``: zenoh's matching status per robot) for ``deaf_s``, or
-        while a command has waited ``stuck_s``; at most every ``start_over_every_s``."""
+        """The robots that do not hear this coach, or that it no longer hears, for which its session
+        should start over now (then they are counted): their views come while the link has known
+        no subscriber of their commands (``matched``: zenoh's matching status per robot) for
+        ``deaf_s``, or while a command has waited ``stuck_s``; or, heard before, none of their
+        views has come for ``silent_s`` (up to ``silent_max_s``); at most every ``start_over_every_s``."""
         stale_ns = int(self.cfg.stale_s * _NS)
-        deaf = []
+        deaf = [name for name, r in self.robots.items()
+                if self.cfg.silent_s * _NS <= now_ns - r.heard_ns <= self.cfg.silent_max_s * _NS]
         for name, r in self.robots.items():
+            if name in deaf:
+                continue
             if now_ns - r.heard_ns > stale_ns or matched.get(name, True):
                 self._unmatched.pop(name, None)
             elif now_ns - self._unmatched.setdefault(name, now_ns) >= self.cfg.deaf_s * _NS:

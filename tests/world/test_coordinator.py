@@ -59,6 +59,23 @@ def test_the_session_starts_over_for_a_robot_whose_command_subscriber_the_link_d
     assert c.report()["k1"]["start_overs"] == 1
 
 
+def test_the_session_starts_over_for_a_robot_heard_before_and_silent_longer_than_a_lease():
+    """After a blackout longer than the link's lease a session kept across it may stay deaf:
+    one that hears nothing of a robot for ``silent_s`` starts over, every ``start_over_every_s``,
+    until the robot has been silent ``silent_max_s`` (switched off)."""
+    c = Coordinator(CoordinatorConfig(silent_s=4.0, silent_max_s=30.0, start_over_every_s=5.0), SESSION)
+    for t in range(0, 1000, 40):
+        c.on_view(view(seq=t // 40 + 1, t_ns=t * MS), t * MS)
+    last = 960
+    starts = [t for t in range(1000, 40_000, 100) if c.start_over(t * MS, {"k1": True})]
+    assert 4000 <= starts[0] - last < 4100  # silent 4 s (the first tick after)
+    assert all(b - a == 5000 for a, b in zip(starts, starts[1:]))  # then every 5 s ...
+    assert starts[-1] <= last + 30_000 < starts[-1] + 5000  # ... while silent at most 30 s
+    assert c.report()["k1"]["start_overs"] == len(starts)
+    c.on_view(view(seq=100, t_ns=40_000 * MS), 40_000 * MS)  # heard again: nothing to do
+    assert c.start_over(40_100 * MS, {"k1": True}) == []
+
+
 def test_a_restarted_robot_gets_the_game_anew_with_its_new_boot():
     c = Coordinator(CoordinatorConfig(), SESSION)
     c.on_view(view(seq=1, boot=3), 0)
