@@ -51,11 +51,13 @@ def test_a_robot_joined_to_a_router_refuses_access_rules_of_its_own():
     load("robot.toml", text.replace("acl = true", "acl = false"))
 
 
-def _coach(tmp_path: Path, endpoint: str, users: Path, name: str) -> tuple[dict, float]:
+def _coach(tmp_path: Path, endpoint: str, users: Path, name: str, duration_s: float = 4.0,
+           command_every_s: float = 0.5) -> tuple[dict, float]:
     out = tmp_path / f"{name}.json"
     started = time.monotonic()
-    p = subprocess.run(KERBEROS + ["coach", "--headless", "--duration", "4", "--command-every", "0.5", "--json",
-                                   str(out), "--connect", endpoint, "--user", "coach", "--password-file", str(users)],
+    p = subprocess.run(KERBEROS + ["coach", "--headless", "--duration", str(duration_s), "--command-every",
+                                   str(command_every_s), "--json", str(out), "--connect", endpoint, "--user", "coach",
+                                   "--password-file", str(users)],
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 0, p.stderr
     return json.loads(out.read_text())["robots"], started
@@ -82,7 +84,14 @@ def test_robots_and_a_late_coach_meet_through_the_router(tmp_path, monkeypatch):
         match = subprocess.Popen(KERBEROS + ["sim", "--clock", "realtime", "--shots", "40", "--quiet", "--config",
                                              str(robot_cfg)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                                  text=True)
-        time.sleep(6.0)  # the match is under way when the coach comes
+        # the match is under way when the coach comes: a first coach waits until it hears the robot
+        # (on a loaded machine the match's start, its colour calibration and stack, took over 10 s)
+        up, t0 = {}, time.monotonic()
+        while "team_a" not in up and time.monotonic() - t0 < 60.0:
+            assert match.poll() is None, match.stderr.read()
+            up, _ = _coach(tmp_path, endpoint, users, "warm-up", duration_s=2.0, command_every_s=0.0)
+        assert "team_a" in up, "the match was not heard through the router within 60 s"
+        print(f"the match was heard through the router {time.monotonic() - t0:.1f} s after it started")
         for name in ("late", "restarted"):
             robots, started = _coach(tmp_path, endpoint, users, name)
             assert match.poll() is None, match.stderr.read()
