@@ -229,11 +229,6 @@ class BallTrack:
         return self._last is not None and self._model.airborne
 
     @property
-    def held(self) -> bool:
-        """The newest point is held back as suspect (the next one decides): the track has not taken it."""
-        return self._gate.pending is not None
-
-    @property
     def last_t_ns(self) -> int | None:
         return self._last[0] if self._last else None
 

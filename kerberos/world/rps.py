@@ -266,11 +266,7 @@ class RPS:
         ball, valid = self.ball, self.ball.valid(now_ns)
         if not valid and self._team_ball_fresh(now_ns):
             return self._publish_team_ball(t_ns, now_ns, obs_source, obs_seq, cause)
-        if valid and observed and ball.track.held:
-            # a suspect point (a kick, or an outlier: the next one decides) is not yet the ball:
-            # its place with the track's velocity would be neither, and would flip the decisions
-            source, xyz = "prediction", ball.track.predict(t_ns) or ball.xyz_m
-        elif valid and observed:
+        if valid and observed:
             source, xyz = ball.source, ball.xyz_m
         elif valid:
             source, xyz = "prediction", ball.track.predict(t_ns) or ball.xyz_m

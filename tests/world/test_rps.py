@@ -121,23 +121,9 @@ def test_weighted_merge_fuses_by_inverse_variance():
     rps = make_rps(merge="weighted")
     for i in range(3):
         rps.on_ball(obs("stereo", T0 + i * 33 * MS, -2.0, 1.0, sigma=0.1), T0 + i * 33 * MS)
-    ws = rps.on_ball(obs("fisheye", T0 + 80 * MS, -2.0, 1.4, sigma=0.2), T0 + 80 * MS)
+    ws = rps.on_ball(obs("fisheye", T0 + 80 * MS, -2.0, 1.6, sigma=0.2), T0 + 80 * MS)
     assert ws.ball_source == "fisheye"
-    assert ws.ball_y_m == pytest.approx(1.0 + 0.4 * (1 / 0.04) / (1 / 0.01 + 1 / 0.04))
-
-
-def test_a_suspect_point_is_not_published_as_the_ball_until_the_next_one_decides():
-    """A point off the track (held by the gate) is not the ball yet: the state keeps the track's
-    prediction (its place with the track's velocity would be neither); a second point on the
-    same side is a kick: the track starts over from both and the state follows it."""
-    rps = make_rps()
-    for i in range(5):  # a still ball
-        rps.on_ball(obs("stereo", T0 + i * 40 * MS, -2.0, 1.0, sigma=0.02), T0 + i * 40 * MS)
-    ws = rps.on_ball(obs("stereo", T0 + 200 * MS, -2.3, 1.0, sigma=0.02), T0 + 200 * MS)
-    assert rps.ball.track.held and ws.ball_source == "prediction"
-    assert ws.ball_x_m == pytest.approx(-2.0, abs=0.01) and ws.ball_valid
-    ws = rps.on_ball(obs("stereo", T0 + 240 * MS, -2.5, 1.0, sigma=0.02), T0 + 240 * MS)
-    assert not rps.ball.track.held and ws.ball_source == "stereo" and ws.ball_x_m == pytest.approx(-2.5)
+    assert ws.ball_y_m == pytest.approx(1.0 + 0.6 * (1 / 0.04) / (1 / 0.01 + 1 / 0.04))
 
 
 def test_local_to_global_uses_the_pose_at_capture_time():
