@@ -59,10 +59,9 @@ def ground_points(rays_robot: np.ndarray, origin_m: np.ndarray, plane_z_m: float
 def fisheye_fix(model: FisheyeModel, T_robot_cam: np.ndarray, u_px: float, v_px: float,
                 plane_z_m: float, max_range_m: float) -> FisheyeFix | None:
     """Ground point and bearing of one fisheye pixel (sub-pixel); None outside the lens circle."""
-    ray_cam = model.rays(np.array([[u_px, v_px]]))[0]
-    if not np.all(np.isfinite(ray_cam)):
+    ray = pixel_ray(model, T_robot_cam, u_px, v_px)
+    if ray is None:
         return None
-    ray = robot_rays(ray_cam, T_robot_cam)
     bearing = math.atan2(ray[1], ray[0]) if math.hypot(ray[0], ray[1]) > 1e-9 else 0.0
     origin = T_robot_cam[:3, 3]
     xy, hit = ground_points(ray, origin, plane_z_m, max_range_m)
