@@ -74,3 +74,13 @@ def test_the_stack_reads_nothing_of_the_simulators_config(path):
     reads = [node.lineno for node in ast.walk(ast.parse(path.read_text()))
              if isinstance(node, ast.Attribute) and node.attr == "sim"]
     assert not reads, f"{path.relative_to(ROOT)} reads .sim on lines {reads}"
+
+
+@pytest.mark.parametrize("path", sorted(ROOT.rglob("*.py")), ids=lambda p: str(p.relative_to(ROOT)))
+def test_no_bounded_wait_can_swallow_a_stop(path):
+    # on Python 3.11 asyncio.wait_for drops a cancel that meets the awaited result in one loop
+    # iteration (a Ctrl-C unheard); asyncio.timeout passes it on
+    calls = [n.lineno for n in ast.walk(ast.parse(path.read_text()))
+             if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute) and n.func.attr == "wait_for"
+             and isinstance(n.func.value, ast.Name) and n.func.value.id == "asyncio"]
+    assert not calls, f"{path.relative_to(ROOT)}: asyncio.wait_for at lines {calls}"

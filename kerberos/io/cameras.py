@@ -131,9 +131,10 @@ class SimCameraDevice:
 
     async def read_into(self, out: np.ndarray) -> int:
         while True:
-            try:
-                _, _, exp = await asyncio.wait_for(self._inbox.get(), SIM_READ_TIMEOUT_S)
-            except asyncio.TimeoutError:
+            try:  # asyncio.timeout, not wait_for: on 3.11 wait_for can swallow a cancel
+                async with asyncio.timeout(SIM_READ_TIMEOUT_S):
+                    _, _, exp = await self._inbox.get()
+            except TimeoutError:
                 raise CameraLost(self.name, f"no exposure in {SIM_READ_TIMEOUT_S:.0f} s") from None
             ring = self._ring
             view = ring.read(exp.seq, ring.slot_of(exp.seq))
@@ -210,8 +211,9 @@ class V4L2Camera:
 
     async def read_into(self, out: np.ndarray) -> int:
         try:
-            ok, t_ns = await asyncio.wait_for(asyncio.to_thread(self._grab, out), REAL_READ_TIMEOUT_S)
-        except asyncio.TimeoutError:
+            async with asyncio.timeout(REAL_READ_TIMEOUT_S):
+                ok, t_ns = await asyncio.to_thread(self._grab, out)
+        except TimeoutError:
             raise CameraLost(self.name, f"no frame in {REAL_READ_TIMEOUT_S:.0f} s") from None
         if not ok:
             raise CameraLost(self.name, "returned no image")

@@ -85,9 +85,10 @@ class Traffic:
             if left <= 0:
                 return False
             self.changed.clear()
-            try:
-                await asyncio.wait_for(self.changed.wait(), left)
-            except asyncio.TimeoutError:
+            try:  # not asyncio.wait_for: on 3.11 it swallows a cancel that meets the event (Ctrl-C ignored)
+                async with asyncio.timeout(left):
+                    await self.changed.wait()
+            except TimeoutError:
                 return cond()
         return True
 

@@ -181,8 +181,9 @@ async def _terminate(proc: asyncio.subprocess.Process) -> None:
     except ProcessLookupError:
         pass
     try:
-        await asyncio.wait_for(asyncio.shield(proc.wait()), STOP_GRACE_S)
-    except (asyncio.TimeoutError, asyncio.CancelledError):
+        async with asyncio.timeout(STOP_GRACE_S):
+            await asyncio.shield(proc.wait())
+    except (TimeoutError, asyncio.CancelledError):
         try:
             proc.kill()
         except ProcessLookupError:

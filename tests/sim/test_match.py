@@ -97,3 +97,29 @@ def test_cli_refuses_a_config_with_a_typo(tmp_path, capsys):
     cfg.write_text("[sim]\nshot = 3\n")
     assert cli.main(["sim", "--config", str(cfg), "--quiet"]) == 2
     assert "unknown config key 'sim.shot' (did you mean 'shots'?)" in capsys.readouterr().err
+
+
+class _Unheard:
+    """Traffic's bus, for a test of its wait alone: nothing is ever heard."""
+
+    def subscribe(self, topic, inbox):
+        return None
+
+
+def test_a_stop_that_meets_news_from_the_stack_still_stops_the_match():
+    # Python 3.11's asyncio.wait_for returns the result and drops the cancel when the two land
+    # in one loop iteration; in a lockstep match news comes every few ms, and Ctrl-C went unheard
+    # (CI, 2 of 3 clean runs). Traffic.until must pass the cancel on however the two meet.
+    from kerberos.sim.match import Traffic
+    from kerberos.sim.results import MatchResult
+
+    async def main():
+        traffic = Traffic(_Unheard(), None, MatchResult(clock="lockstep", processes=False, seed=1))
+        waiter = asyncio.create_task(traffic.until(lambda: False, 3.0))
+        await asyncio.sleep(0)  # the waiter waits on the event
+        traffic.changed.set()
+        waiter.cancel()
+        with pytest.raises(asyncio.CancelledError):
+            await waiter
+
+    asyncio.run(main())
