@@ -11,6 +11,7 @@ from __future__ import annotations
 import asyncio
 import logging
 import signal
+import sys
 from typing import Awaitable, Callable
 
 STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT)
@@ -18,17 +19,35 @@ STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT)
 log = logging.getLogger(__name__)
 
 
+_stop_requested = False  # a stop signal came before run_command took over
+
+
 def _early_stop(signum, frame) -> None:
+    global _stop_requested
+    _stop_requested = True
     raise KeyboardInterrupt  # before the loop runs (imports, set-up): the same quiet exit
 
 
+def _quiet_unraisable(unraisable) -> None:
+    # a stop that lands in a weakref callback or finaliser (an import's module lock, say) cannot
+    # propagate: Python would print "Exception ignored ... KeyboardInterrupt" and go on. It is
+    # remembered instead (``_stop_requested``): run_command then returns at once.
+    if unraisable.exc_type is not None and issubclass(unraisable.exc_type, KeyboardInterrupt):
+        return
+    sys.__unraisablehook__(unraisable)
+
+
 def install_early_handlers() -> None:
-    """SIGTERM as quiet as Ctrl-C until ``run_command`` takes over."""
-    signal.signal(signal.SIGTERM, _early_stop)
+    """SIGTERM and Ctrl-C quiet, and never lost, until ``run_command`` takes over."""
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, _early_stop)
+    sys.unraisablehook = _quiet_unraisable
 
 
 def run_command(main: Callable[[], Awaitable[int]]) -> int:
-    """``main()``'s exit code; 0 when a stop signal ended it."""
+    """``main()``'s exit code; 0 when a stop signal ended it (or came before it could start)."""
+    if _stop_requested:
+        return 0
     stopped = False
 
     async def runner() -> int:

@@ -1,0 +1,33 @@
+"""A stop signal before a command's loop runs is never lost and never printed (kerberos/stack/signals.py)."""
+
+import subprocess
+import sys
+import textwrap
+
+# A SIGTERM that lands in a finaliser (CI caught one in an import's module-lock callback in
+# an actor process a match was stopping): Python cannot raise it there, prints "Exception
+# ignored ... KeyboardInterrupt" and goes on, so the stop was both printed and lost.
+PROGRAM = textwrap.dedent("""
+    import asyncio, os, signal, sys
+    from kerberos.stack.signals import install_early_handlers, run_command
+
+    install_early_handlers()
+
+    class Finalised:
+        def __del__(self):
+            os.kill(os.getpid(), signal.SIGTERM)  # its handler runs inside this finaliser
+
+    f = Finalised()
+    del f
+
+    async def main():
+        await asyncio.sleep(30)
+        return 5
+
+    sys.exit(run_command(main))
+""")
+
+
+def test_a_stop_that_lands_in_a_finaliser_still_stops_the_command_quietly():
+    p = subprocess.run([sys.executable, "-c", PROGRAM], capture_output=True, text=True, timeout=20)
+    assert (p.returncode, p.stderr) == (0, "")
