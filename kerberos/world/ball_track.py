@@ -70,10 +70,6 @@ class TrackConfig:
 
     n_points: int = 10
     min_points: int = 3  # fewer points: hold the newest one, no speed, no prediction
-    # ... except a track the gate restarted from two points that left the old one to the same
-    # side (a kick, confirmed): those two already agree, and a third costs a frame (40 ms) of a
-    # shot. Penalties traced: the right target 0.078 s after the kick instead of 0.12 s
-    kick_ready: bool = True
     # one of MODELS; "parabolic3d": the decisions use where and how high a ball crosses the goal
     # (docs/decisions.md), which it predicts across bounces (lob height 0.5 s before: 2.7 cm
     # p50 against "parabolic"'s 12 cm, docs/world-model.md)
@@ -213,7 +209,6 @@ class BallTrack:
     def clear(self) -> None:
         self._model.clear()
         self._gate.clear()
-        self._kicked = False  # restarted from a confirmed kick's two points (``kick_ready``)
         self._t_base_ns = 0
         self._last: tuple[int, float, float, float] | None = None  # newest point in the model
         self._window: deque[tuple[float, float, float, float, float]] = deque(maxlen=self.cfg.n_points)
@@ -227,7 +222,7 @@ class BallTrack:
 
     @property
     def ready(self) -> bool:
-        return self._last is not None and (self._model.ready or (self._kicked and len(self._model) >= 2))
+        return self._last is not None and self._model.ready
 
     @property
     def airborne(self) -> bool:
@@ -259,7 +254,6 @@ class BallTrack:
                 self.resets += 1
                 for p in verdict.restart:
                     self._append(*p, sigma_m)
-                self._kicked = self.cfg.kick_ready and len(verdict.restart) >= 2
                 return True
             if verdict.action == HOLD:
                 return False

@@ -211,25 +211,6 @@ def test_a_ball_kicked_from_rest_resets_the_track_by_its_third_frame():
     assert moved == [False, False, True]
 
 
-@pytest.mark.parametrize("kick_ready", [True, False])
-def test_a_kick_confirmed_by_two_points_is_a_track_at_once(kick_ready):
-    # from rest at 5 m/s along -x, 40 ms frames: the first point off the still ball is held,
-    # the second confirms the kick and restarts the track from both
-    track = BallTrack(TrackConfig(kick_ready=kick_ready))
-    now, _ = _shot(track, 10, speed=0.0, noise=0.0)
-    assert not track.add(now + 40_000_000, -0.5 - 0.2, 1.0, 0.11)  # held
-    assert track.add(now + 80_000_000, -0.5 - 0.4, 1.0, 0.11)  # reset from both
-    assert len(track) == 2 and track.ready is kick_ready
-    if kick_ready:
-        assert track.velocity()[:2] == pytest.approx((-5.0, 0.0), abs=1e-6) and track.is_moving()
-    else:
-        assert track.velocity() == (0.0, 0.0, 0.0)
-    fresh = BallTrack(TrackConfig(kick_ready=kick_ready))  # a first sighting still needs min_points
-    fresh.add(T0_NS, -2.0, 0.0, 0.11)
-    fresh.add(T0_NS + 40_000_000, -2.2, 0.0, 0.11)
-    assert not fresh.ready
-
-
 def test_older_points_are_ignored():
     track = BallTrack()
     now, _ = _shot(track, 5)
