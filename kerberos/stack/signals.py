@@ -71,7 +71,14 @@ def run_command(main: Callable[[], Awaitable[int]]) -> int:
                 return 0
             raise
 
+    before = {sig: signal.getsignal(sig) for sig in STOP_SIGNALS}
     try:
         return asyncio.run(runner())
     except KeyboardInterrupt:
         return 0
+    finally:
+        # closing the loop puts SIGTERM back to its default, which would kill what is still to be
+        # cleaned up after the loop (a command's temporary folder): the handlers of before again
+        for sig, handler in before.items():
+            if handler is not None:
+                signal.signal(sig, handler)

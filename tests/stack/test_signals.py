@@ -1,5 +1,6 @@
 """A stop signal before a command's loop runs is never lost and never printed (kerberos/stack/signals.py)."""
 
+import os
 import subprocess
 import sys
 import textwrap
@@ -31,3 +32,31 @@ PROGRAM = textwrap.dedent("""
 def test_a_stop_that_lands_in_a_finaliser_still_stops_the_command_quietly():
     p = subprocess.run([sys.executable, "-c", PROGRAM], capture_output=True, text=True, timeout=20)
     assert (p.returncode, p.stderr) == (0, "")
+
+
+AFTER_THE_LOOP = textwrap.dedent("""
+    import os, signal, sys, tempfile
+    from kerberos.stack.signals import install_early_handlers, run_command
+
+    async def main():
+        return 0
+
+    install_early_handlers()
+    with tempfile.TemporaryDirectory(prefix="kerberos-test-after-loop-") as tmp:
+        print(tmp, flush=True)
+        run_command(main)
+        try:  # a stop while the command cleans up after its loop
+            os.kill(os.getpid(), signal.SIGTERM)
+            signal.pause()
+        except KeyboardInterrupt:
+            pass
+    sys.exit(0)
+""")
+
+
+def test_a_stop_after_the_loop_lets_the_command_clean_up():
+    # asyncio's loop, closing, sets SIGTERM back to its default: the process died there, its
+    # temporary folder left behind
+    p = subprocess.run([sys.executable, "-c", AFTER_THE_LOOP], capture_output=True, text=True, timeout=20)
+    tmp = p.stdout.strip()
+    assert (p.returncode, p.stderr) == (0, "") and tmp and not os.path.exists(tmp)
