@@ -195,9 +195,10 @@ class _Bench:
                 p = np.array([d * math.cos(b), d * math.sin(b), rf])
                 if self.in_field(p):
                     break
-            if i >= n_static + n_moving:  # still, in the air
+            in_air = i >= n_static + n_moving  # still, in the air
+            if in_air:
                 p[2] = self.rng.uniform(0.25, 0.9)
-            if i < n_static or i >= n_static + n_moving:
+            if i < n_static or in_air:
                 self.fisheye_frame(p, np.zeros(3))
                 continue
             v = self.rng.uniform(0.5, 5.0) * np.array([*_unit(self.rng.uniform(-math.pi, math.pi)), 0.0])

@@ -93,6 +93,7 @@ class Match:
     proc: subprocess.Popen | None = None
     clean: list = field(default_factory=list)  # windows of a clean link, (t0, t1)
     faults: dict = field(default_factory=dict)  # name -> (t0, t1)
+    sent_total: int = 0  # commands every coach of this match sent (the robot applies each once)
 
     def __post_init__(self) -> None:
         self.users = self.tmp / "users.txt"
@@ -163,6 +164,7 @@ class Match:
                 proc.kill()
         doc = json.loads(out.read_text())["robots"]
         assert self.robot in doc, f"the coach never heard the robot: {doc.keys()}"
+        self.sent_total += doc[self.robot]["commands_sent"]  # counted here, whatever a scenario asserts next
         return doc[self.robot], started
 
     def stop(self) -> None:

@@ -27,10 +27,8 @@ LOOP_SLACK = 1.10  # the target: the control loop's period p99 under a fault, at
 LOOP_BOUND = 1.5
 
 
-def _commands_once(m: Match, report: dict, name: str, counted: bool = False) -> None:
+def _commands_once(m: Match, report: dict, name: str) -> None:
     """Every command of this coach acknowledged, and the robot applied each exactly once."""
-    if not counted:
-        m.sent_total = getattr(m, "sent_total", 0) + report["commands_sent"]
     print(f"{name}: commands sent {report['commands_sent']}, acknowledged {report['commands_acked']}, "
           f"retries {report['command_retries']}; applied by the robot in all {report['commands_applied']} "
           f"of {m.sent_total}")
@@ -73,9 +71,8 @@ def blackout(m: Match) -> None:
     again = float(current[0, 0] - times["off"]) if len(current) else float("inf")
     print(f"{m.link.kind}, 10 s blackout: the view was current again {again:.2f} s after the link came back "
           f"(the coach started over {report['start_overs']} times)")
-    m.sent_total = getattr(m, "sent_total", 0) + report["commands_sent"]  # counted before a failure: the
-    assert again <= CURRENT_AGAIN_S                                       # next scenarios' tallies stay right
-    _commands_once(m, report, "blackout", counted=True)
+    assert again <= CURRENT_AGAIN_S
+    _commands_once(m, report, "blackout")
 
 
 def one_direction(m: Match) -> None:
@@ -109,10 +106,9 @@ def coach_started_during_loss(m: Match) -> None:
     # mean; once 0 a second on the median, 12.8 on the mean: more than half of the whole seconds
     # empty behind TCP's stalls), so the mean is held here; the 0.5 s and 10 a second targets are
     # held on the joined coach above.
-    m.sent_total = getattr(m, "sent_total", 0) + report["commands_sent"]
     _fresh(report, v[0, 0] + 1.0, times["off"], f"{m.link.kind}, after joining under 30 % loss", age_bound_s=2.0,
            rate_bound_hz=3.0, bursts=True)
-    _commands_once(m, report, "late coach", counted=True)
+    _commands_once(m, report, "late coach")
 
 
 def control_loop_held(m: Match) -> None:
