@@ -10,7 +10,9 @@ configuration is written:
   allow several links per session (``max_links``). Connection attempts are retried fast
   (``connect_retry_ms``) and give up a handshake quickly (``open_timeout_ms``), so a session
   opened while the link loses packets gets through; a short lease (``lease_ms``) ends a session
-  over a dead link while it is dead. docs/network.md has the measurements.
+  over a dead link while it is dead, and keep-alives three times zenoh's rate
+  (``keep_alives_per_lease``) keep a quiet UDP link from dying of the loss alone.
+  docs/network.md has the measurements.
 - **Authentication**: ``user``/``password`` (or ``password_file``) are this session's
   credentials; ``users_file`` (lines ``user:password``) makes its listeners refuse any session
   without valid ones; ``acl`` installs the access rules of ``kerberos.io.acl``.
@@ -82,6 +84,11 @@ class BusConfig:
     # the moment it is back. With zenoh's 10 s, a 10 s blackout sat on the edge: mostly the
     # session lived through it, but in 2 of 6 runs the coach heard nothing for the 6 s after it.
     lease_ms: int = 3_000
+    # Keep-alives a link sends per lease when it has nothing else to send. zenoh's 4 (one every
+    # 750 ms here) let a UDP link that carries little else die under 30 % loss (four in a row
+    # lost, 0.8 %, is a matter of seconds), and the views then went over TCP and waited behind
+    # its retransmissions (a clean-clone CI run: 17 views at once, 1.08 s old). 12 in a row: 5e-7.
+    keep_alives_per_lease: int = 12
     connect_retry_ms: int = 50  # the first retry of a connection; doubling up to ...
     connect_retry_max_ms: int = 250
     open_timeout_ms: int = 500  # a handshake not done by then is tried again (250 joined faster under loss; see docs/network.md)
@@ -93,6 +100,8 @@ class BusConfig:
             raise ValueError(f"bus.mode must be peer, client or router, got {self.mode!r}")
         for ep in (*self.listen, *self.connect):
             check_endpoint(ep)
+        if self.keep_alives_per_lease < 1:
+            raise ValueError(f"bus.keep_alives_per_lease must be at least 1, got {self.keep_alives_per_lease}")
         if self.acl and not self.users_file:
             raise ValueError("bus.acl needs bus.users_file: access rules go by authenticated user names")
         if self.acl and self.connect:
@@ -138,6 +147,7 @@ class BusConfig:
         put("transport/unicast/open_timeout", self.open_timeout_ms)
         put("transport/unicast/max_links", self.max_links)
         put("transport/link/tx/lease", self.lease_ms)
+        put("transport/link/tx/keep_alive", self.keep_alives_per_lease)
         if self.user:
             put("transport/auth/usrpwd/user", self.user)
             put("transport/auth/usrpwd/password", self.secret())

@@ -142,3 +142,13 @@ async def test_publishing_the_wrong_type_is_our_bug():
 def test_endpoint_syntax_is_checked():
     with pytest.raises(ValueError, match="endpoint"):
         BusConfig(listen=("127.0.0.1:7447",))
+
+
+def test_links_send_keep_alives_often_enough_to_outlive_loss():
+    """A UDP link that carries little else lives on keep-alives: zenoh's 4 a lease let it die
+    under 30 % loss (docs/network.md); the bus asks for 12, and refuses none at all."""
+    z = BusConfig().zenoh_config()
+    assert int(z.get_json("transport/link/tx/keep_alive")) == 12
+    assert int(z.get_json("transport/link/tx/lease")) == 3000
+    with pytest.raises(ValueError, match="keep_alives_per_lease"):
+        BusConfig(keep_alives_per_lease=0)

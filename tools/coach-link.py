@@ -1,0 +1,183 @@
+#!/usr/bin/env python3
+"""The coach's link on the sessions alone, without a match (issue 5, docs/network.md).
+
+A robot's bus in one network namespace publishes RobotViews at 25 Hz on its coach topic; a
+coach's bus (the coach's own settings, ``start_over_if_unheard``) in the other namespace hears
+them while nftables drops ``--loss`` % of the packets into each. Two measurements:
+
+- ``join``: coaches started one after another during the loss, ``--trials`` of them; each
+  reports the time from opening its session (zenoh's 0.5 s scouting delay included) to its
+  first view, or ``inf`` after 15 s;
+- ``stay``: one coach joins on a clean link, then ``--seconds`` of loss; the views' ages
+  (one host clock) and how often a UDP link went down, on either side.
+
+Needs root (namespaces, nftables); uses the fault tests' ``tests/support/netns.py``.
+
+    sudo python tools/coach-link.py join --trials 120 --loss 30
+    sudo python tools/coach-link.py join --trials 120 --coach '{"open_timeout_ms": 250}' --robot '{"open_timeout_ms": 250}'
+    sudo python tools/coach-link.py stay --seconds 60 --coach '{"keep_alives_per_lease": 4}' --robot '{"keep_alives_per_lease": 4}'
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+LOGGING = r"""
+import logging
+logging.basicConfig(level=logging.INFO, format="%(created).3f %(message)s")  # the bus logs its links going up and down
+"""
+
+ROBOT = LOGGING + r"""
+import asyncio, dataclasses, json, sys, time
+from kerberos.io.bus import Bus, BusConfig
+from kerberos.world import messages as m
+
+async def main():
+    async with Bus(BusConfig(robot="r1", listen=(sys.argv[1],), **json.loads(sys.argv[2]))) as bus:
+        base = {f.name: 0 for f in dataclasses.fields(m.RobotView)}
+        base.update(robot="r1", boot=1, ball_source=m.BALL_SOURCES[0], situation=m.SITUATIONS[0],
+                    phase=m.GAME_PHASES[0], ball_valid=False)
+        print("up", flush=True)
+        seq = 0
+        while True:
+            seq += 1
+            bus.publish("coach_view", m.RobotView(**{**base, "seq": seq, "t_ns": time.time_ns()}))
+            await asyncio.sleep(0.04)
+
+asyncio.run(main())
+"""
+
+COACH = LOGGING + r"""
+import asyncio, json, sys, time
+from kerberos.io import keys
+from kerberos.io.bus import Bus, BusConfig, Inbox
+
+async def main():
+    t0 = time.monotonic()
+    cfg = BusConfig(robot="coach", connect=(sys.argv[1],), start_over_if_unheard=True, **json.loads(sys.argv[2]))
+    stay_s = float(sys.argv[3])  # 0: report the first view (join); else every view's age for this long
+    async with Bus(cfg) as bus:
+        views, ages = Inbox(), []
+        bus.subscribe("coach_view", views, robot=keys.ANY_ROBOT)
+        while time.monotonic() - t0 < (stay_s or 15.0):
+            if stay_s:
+                while len(views):
+                    ages.append((time.time_ns() - (await views.get())[2].t_ns) / 1e9)
+            elif len(views):
+                print(f"RESULT {time.monotonic() - t0:.3f} {bus.start_overs}", flush=True)
+                return
+            await asyncio.sleep(0.005)
+        print(f"RESULT {json.dumps(ages) if stay_s else 'inf'} {bus.start_overs}", flush=True)
+
+asyncio.run(main())
+"""
+
+
+def _env(argv: list[str]) -> list[str]:
+    return ["env", f"PYTHONPATH={ROOT}", sys.executable, *argv]
+
+
+def _result(stdout: str) -> list[str]:
+    return next((ln.split(" ", 1)[1].rsplit(" ", 1) for ln in stdout.splitlines() if ln.startswith("RESULT ")),
+                ["inf", "?"])
+
+
+def _udp_downs(log: str, t0: float, t1: float) -> int:
+    """UDP links that went down between t0 and t1 (time.time()), by the bus's log lines."""
+    n = 0
+    for ln in log.splitlines():
+        stamp, _, text = ln.partition(" ")
+        try:
+            n += text.startswith("link down: udp/") and t0 <= float(stamp) < t1
+        except ValueError:
+            pass
+    return n
+
+
+def _pct(xs: list[float], q: float) -> float:
+    s = sorted(xs)
+    return s[min(len(s) - 1, int(q * len(s)))]
+
+
+def join(h, ep: str, args) -> None:
+    times, overs = [], []
+    for _ in range(args.trials):
+        h.loss(args.loss)
+        res = subprocess.run(h.argv(h.coach, _env(["-c", COACH, ep, args.coach, "0"])),
+                             capture_output=True, text=True, timeout=60)
+        t, over = _result(res.stdout)
+        times.append(float(t))
+        overs.append(over)
+        print(f"{times[-1]:.2f}/{over}", end=" ", flush=True)
+        h.loss(0)
+        time.sleep(0.5)  # the last coach's session is gone at the robot
+    print(f"\njoin, coach {args.coach} robot {args.robot}: {len(times)} trials at {args.loss} % loss: "
+          f"p50 {_pct(times, 0.5):.2f} s, p90 {_pct(times, 0.9):.2f} s, max {max(times):.2f} s, "
+          f"over 3 s {sum(t > 3 for t in times)}, over 5 s {sum(t > 5 for t in times)}; "
+          f"started over in {sum(o not in ('0', '?') for o in overs)}")
+    print(json.dumps({"join_s": times}))
+
+
+def stay(h, ep: str, args) -> int:
+    joined_s = 3.0
+    coach = subprocess.Popen(h.argv(h.coach, _env(["-c", COACH, ep, args.coach, str(joined_s + args.seconds)])),
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(joined_s)
+    h.loss(args.loss)
+    args.window = (time.time(), time.time() + args.seconds - 0.5)  # link downs counted in it: not the close at the end
+    out, err = coach.communicate(timeout=args.seconds + 60)
+    ages, _ = _result(out)
+    ages = json.loads(ages) if ages != "inf" else []
+    under = ages[int(len(ages) * joined_s / (joined_s + args.seconds)):]  # about the views of the loss
+    if not under:
+        print("stay: the coach heard no view", file=sys.stderr)
+        return 1
+    print(f"stay, coach {args.coach} robot {args.robot}: {args.seconds:.0f} s at {args.loss} % loss after joining: "
+          f"{len(under)} views, age p50 {_pct(under, 0.5) * 1e3:.1f} ms, p99 {_pct(under, 0.99) * 1e3:.1f} ms, "
+          f"max {max(under) * 1e3:.0f} ms; UDP link down {_udp_downs(err, *args.window)} times at the coach")
+    return 0
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("what", choices=("join", "stay"))
+    ap.add_argument("--trials", type=int, default=40, help="join: coaches started during the loss")
+    ap.add_argument("--seconds", type=float, default=60.0, help="stay: seconds of loss after joining")
+    ap.add_argument("--loss", type=int, default=30, help="percent of packets dropped into each namespace")
+    ap.add_argument("--coach", default="{}", help="BusConfig fields of the coach, as JSON")
+    ap.add_argument("--robot", default="{}", help="BusConfig fields of the robot, as JSON")
+    args = ap.parse_args()
+    from tests.support.netns import TwoHosts, unavailable
+
+    why = unavailable()
+    if why:
+        print(f"coach-link: {why}", file=sys.stderr)
+        return 2
+    with TwoHosts() as h:
+        ep = f"tcp/{h.robot_ip}:7447"
+        robot = subprocess.Popen(h.argv(h.robot, _env(["-c", ROBOT, ep, args.robot])), stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, text=True)
+        try:
+            robot.stdout.readline()
+            rc = stay(h, ep, args) if args.what == "stay" else join(h, ep, args) or 0
+        finally:
+            robot.terminate()
+            _, err = robot.communicate()
+        if args.what == "stay":
+            print(f"  UDP link down {_udp_downs(err, *args.window)} times at the robot")
+    return rc
+
+
+if __name__ == "__main__":
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:  # the namespaces are gone with the with-block
+        sys.exit(130)
