@@ -86,8 +86,9 @@ class BusConfig:
     lease_ms: int = 3_000
     # Keep-alives a link sends per lease when it has nothing else to send. zenoh's 4 (one every
     # 750 ms here) let a UDP link that carries little else die under 30 % loss (four in a row
-    # lost, 0.8 %, is a matter of seconds), and the views then went over TCP and waited behind
-    # its retransmissions (a clean-clone CI run: 17 views at once, 1.08 s old). 12 in a row: 5e-7.
+    # lost, 0.8 %: 1-7 times a minute, measured), and the views then went over TCP and waited
+    # behind its retransmissions (a clean-clone CI run: 17 views at once, 1.08 s old). 12 in a
+    # row lost: 5e-7 (never in 9 minutes).
     keep_alives_per_lease: int = 12
     connect_retry_ms: int = 50  # the first retry of a connection; doubling up to ...
     connect_retry_max_ms: int = 250
