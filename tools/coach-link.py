@@ -36,20 +36,17 @@ logging.basicConfig(level=logging.INFO, format="%(created).3f %(message)s")  # t
 """
 
 ROBOT = LOGGING + r"""
-import asyncio, dataclasses, json, sys, time
+import asyncio, json, sys, time
 from kerberos.io.bus import Bus, BusConfig
-from kerberos.world import messages as m
+from tests.support.messages import robot_view
 
 async def main():
     async with Bus(BusConfig(robot="r1", listen=(sys.argv[1],), **json.loads(sys.argv[2]))) as bus:
-        base = {f.name: 0 for f in dataclasses.fields(m.RobotView)}
-        base.update(robot="r1", boot=1, ball_source=m.BALL_SOURCES[0], situation=m.SITUATIONS[0],
-                    phase=m.GAME_PHASES[0], ball_valid=False)
         print("up", flush=True)
         seq = 0
         while True:
             seq += 1
-            bus.publish("coach_view", m.RobotView(**{**base, "seq": seq, "t_ns": time.time_ns()}))
+            bus.publish("coach_view", robot_view("r1", seq=seq, t_ns=time.time_ns()))
             await asyncio.sleep(0.04)
 
 asyncio.run(main())
@@ -126,24 +123,25 @@ def join(h, ep: str, args) -> None:
     print(json.dumps({"join_s": times}))
 
 
-def stay(h, ep: str, args) -> int:
+def stay(h, ep: str, args) -> tuple[int, tuple[float, float]]:
+    """(exit code, the loss window in time.time(): UDP links down in it are counted, not the close)."""
     joined_s = 3.0
     coach = subprocess.Popen(h.argv(h.coach, _env(["-c", COACH, ep, args.coach, str(joined_s + args.seconds)])),
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(joined_s)
     h.loss(args.loss)
-    args.window = (time.time(), time.time() + args.seconds - 0.5)  # link downs counted in it: not the close at the end
+    window = (time.time(), time.time() + args.seconds - 0.5)
     out, err = coach.communicate(timeout=args.seconds + 60)
     ages, _ = _result(out)
     ages = json.loads(ages) if ages != "inf" else []
     under = ages[int(len(ages) * joined_s / (joined_s + args.seconds)):]  # about the views of the loss
     if not under:
         print("stay: the coach heard no view", file=sys.stderr)
-        return 1
+        return 1, window
     print(f"stay, coach {args.coach} robot {args.robot}: {args.seconds:.0f} s at {args.loss} % loss after joining: "
           f"{len(under)} views, age p50 {_pct(under, 0.5) * 1e3:.1f} ms, p99 {_pct(under, 0.99) * 1e3:.1f} ms, "
-          f"max {max(under) * 1e3:.0f} ms; UDP link down {_udp_downs(err, *args.window)} times at the coach")
-    return 0
+          f"max {max(under) * 1e3:.0f} ms; UDP link down {_udp_downs(err, *window)} times at the coach")
+    return 0, window
 
 
 def main() -> int:
@@ -167,12 +165,14 @@ def main() -> int:
                                  stderr=subprocess.PIPE, text=True)
         try:
             robot.stdout.readline()
-            rc = stay(h, ep, args) if args.what == "stay" else join(h, ep, args) or 0
+            if args.what == "join":
+                join(h, ep, args)
+                return 0
+            rc, window = stay(h, ep, args)
         finally:
             robot.terminate()
             _, err = robot.communicate()
-        if args.what == "stay":
-            print(f"  UDP link down {_udp_downs(err, *args.window)} times at the robot")
+        print(f"  UDP link down {_udp_downs(err, *window)} times at the robot")
     return rc
 
 
