@@ -84,3 +84,16 @@ def test_no_bounded_wait_can_swallow_a_stop(path):
              if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute) and n.func.attr == "wait_for"
              and isinstance(n.func.value, ast.Name) and n.func.value.id == "asyncio"]
     assert not calls, f"{path.relative_to(ROOT)}: asyncio.wait_for at lines {calls}"
+
+
+_REPO = ROOT.parent
+
+
+@pytest.mark.parametrize("path", sorted(p for d in ("kerberos", "tests", "tools") for p in (_REPO / d).rglob("*.py")
+                                        if "zenoh.Config()" in p.read_text() and p.name != "test_layers.py"),
+                         ids=lambda p: str(p.relative_to(_REPO)))
+def test_every_zenoh_session_says_whether_it_uses_zenoh_shared_memory(path):
+    """zenoh's shared memory (on by default in eclipse-zenoh 1.x) leaves a segment in /dev/shm
+    after the process ends: a session made anywhere here sets it (off, or on and cleaned up)."""
+    says = "transport/shared_memory/enabled" in path.read_text()
+    assert says, f"{path.relative_to(_REPO)} opens a zenoh session without setting transport/shared_memory/enabled"

@@ -39,6 +39,7 @@ class Decisions:
         c.insert_json5("mode", '"client"')
         c.insert_json5("connect/endpoints", f'["{endpoint}"]')
         c.insert_json5("scouting/multicast/enabled", "false")
+        c.insert_json5("transport/shared_memory/enabled", "false")  # it would leave a file in /dev/shm
         # a local match: the local coach's credentials (read-only on sensor topics)
         c.insert_json5("transport/auth/usrpwd/user", '"coach"')
         c.insert_json5("transport/auth/usrpwd/password", json.dumps(credentials.local_users().password("coach")))

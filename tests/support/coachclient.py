@@ -66,6 +66,9 @@ def session(endpoints, user: str | None = "coach", password: str | None = None, 
     c.insert_json5("mode", json.dumps(mode))
     c.insert_json5("scouting/multicast/enabled", "false")
     c.insert_json5("connect/endpoints", json.dumps(list(endpoints)))
+    # as the stack's sessions (kerberos.io.link): zenoh's shared memory would leave its
+    # segment in /dev/shm after the test process ends (eclipse-zenoh 1.x)
+    c.insert_json5("transport/shared_memory/enabled", "false")
     if mode == "peer":
         c.insert_json5("connect/timeout_ms", "3000")
         c.insert_json5("connect/exit_on_failure", "true")
