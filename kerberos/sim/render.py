@@ -81,6 +81,8 @@ class _View:
         self.bgr = np.empty((self.height, self.width, 3), np.uint8)
         self.tmp = np.empty_like(self.bgr)
         self.alpha = np.float32(1.0 / model.fx_px)  # angle of one pixel, radians
+        self.last_pose: np.ndarray | None = None  # T_field_cam of the last frame
+        self.still: _Still | None = None  # the static field while the camera stands still
 
     def _paint_own_body(self, rays: np.ndarray, valid: np.ndarray, T_robot_cam: np.ndarray,
                         robot: RobotConfig) -> np.ndarray:
@@ -115,6 +117,26 @@ class _View:
             return None
         sub = self.pos[v0:v1 + 1, u0:u1 + 1].ravel()
         return sub if self.all_active else sub[sub >= 0]
+
+
+class _Still:
+    """A camera's static field (rays, packed colours, depths; lit) at a pose it stands still in.
+
+    Made on the second frame in a row at the same pose (a keeper waiting, the fisheye while
+    the head pans): from then on a frame copies the field instead of casting and lighting it,
+    and lights only what robots and the ball paint over it. Every pixel comes out exactly as
+    it would cast anew (the light is per pixel: tested).
+    """
+
+    __slots__ = ("pose", "d", "col", "depth", "lit")
+
+    def __init__(self, pose: np.ndarray, d: np.ndarray, view: _View, light: LightPainter | None,
+                 o: np.ndarray) -> None:
+        self.pose, self.d = pose.copy(), d
+        self.col, self.depth = view.col.copy(), view.depth.copy()
+        self.lit = self.col.copy()
+        if light is not None:
+            light.apply(self.lit.view(np.uint8).reshape(-1, 4), o, d, self.depth)
 
 
 class Renderer:
@@ -180,14 +202,32 @@ class Renderer:
         if out.shape != (view.height, view.width, 3) or out.dtype != np.uint8:
             raise ValueError(f"out must be ({view.height}, {view.width}, 3) uint8, got {out.shape} {out.dtype}")
         o = T_field_cam[:3, 3].copy()
-        d = T_field_cam[:3, :3].astype(np.float32) @ view.rays
-        self._field_caster.cast(o, d, view.alpha, view.col, view.depth)
+        still = view.still if view.still is not None and np.array_equal(view.still.pose, T_field_cam) else None
+        if still is not None:  # the camera has not moved: the static field is as it was
+            d = still.d
+            np.copyto(view.col, still.col)
+            np.copyto(view.depth, still.depth)
+        else:
+            d = T_field_cam[:3, :3].astype(np.float32) @ view.rays
+            self._field_caster.cast(o, d, view.alpha, view.col, view.depth)
+            if view.last_pose is not None and np.array_equal(view.last_pose, T_field_cam):
+                still = view.still = _Still(T_field_cam, d, view, self._light, o)
+            else:
+                view.still = None
+        view.last_pose = T_field_cam.copy()
         T_cam_field = g.invert(T_field_cam)
-        for box in scene.robots:
-            self._draw_robot(view, o, d, T_cam_field, box)
-        self._draw_ball(view, o, d, T_cam_field, scene)
+        drawn = [self._draw_robot(view, o, d, T_cam_field, box) for box in scene.robots]
+        drawn.append(self._draw_ball(view, o, d, T_cam_field, scene))
         if self._light is not None:
-            self._light.apply(view.col8, o, d, view.depth)
+            if still is None:
+                self._light.apply(view.col8, o, d, view.depth)
+            else:  # light what was drawn over the field; the rest was lit when the camera stopped
+                idx = [i for i in drawn if i is not None]
+                idx = np.concatenate(idx) if idx else np.empty(0, np.intp)
+                col8 = view.col8[idx]
+                self._light.apply(col8, o, d[:, idx], view.depth[idx])
+                np.copyto(view.col, still.lit)
+                view.col8[idx] = col8
         if view.all_active:
             packed = view.col.reshape(view.height, view.width)
         else:
@@ -208,18 +248,20 @@ class Renderer:
         np.copyto(out, view.bgr)
 
     def _draw_robot(self, view: _View, o: np.ndarray, d: np.ndarray, T_cam_field: np.ndarray,
-                    box: RobotBox) -> None:
-        """A black box with its marker band, depth-tested against what is already drawn."""
+                    box: RobotBox) -> np.ndarray | None:
+        """A black box with its marker band, depth-tested against what is already drawn.
+
+        Returns the active-pixel indices it painted (None: none)."""
         half = np.array([box.length_m / 2, box.width_m / 2, box.height_m / 2])
         local = _CUBE_EDGES * half + (0.0, 0.0, box.height_m / 2)
         pts = local @ g.rot_z(box.theta_rad).T + (box.x_m, box.y_m, 0.0)
         sub = view.subset(g.apply(T_cam_field, pts))
         if sub is None or len(sub) == 0:
-            return
+            return None
         t, face, normal = rc.box_hit(o, d[:, sub], (box.x_m, box.y_m), box.theta_rad, half[:2], box.height_m)
         hit = t < view.depth[sub]
         if not hit.any():
-            return
+            return None
         idx = sub[hit]
         view.depth[idx] = t[hit]
         z = o[2] + t[hit] * d[2, idx]
@@ -227,10 +269,13 @@ class Renderer:
         base = np.where(band[:, None], np.asarray(NOMINAL_BGR[box.marker], np.float32), _BLACK)
         colour = base * lambert(normal[:, hit].T)[:, None].astype(np.float32)
         view.col8[idx, :3] = np.clip(colour, 0, 255).astype(np.uint8)
+        return idx
 
     def _draw_ball(self, view: _View, o: np.ndarray, d: np.ndarray, T_cam_field: np.ndarray,
-                   scene: Scene) -> None:
-        """The shaded orange sphere, averaged over sub-positions spread across the exposure."""
+                   scene: Scene) -> np.ndarray | None:
+        """The shaded orange sphere, averaged over sub-positions spread across the exposure.
+
+        Returns the active-pixel indices it painted (None: none)."""
         r = self.field.ball_radius_m
         c, v = np.asarray(scene.ball_xyz_m, float), np.asarray(scene.ball_vel_mps, float)
         dist = float(np.linalg.norm(c - o))
@@ -238,11 +283,11 @@ class Renderer:
         k = int(np.clip(math.ceil(blur_px), 1, _MAX_BALL_SAMPLES))
         centres = c + np.outer(np.linspace(-0.5, 0.5, k) if k > 1 else [0.0], v * self.exposure_s)
         if min(np.linalg.norm(centres - o, axis=1)) <= r:
-            return  # the camera is inside the ball: nothing sensible to draw
+            return None  # the camera is inside the ball: nothing sensible to draw
         sil = _outline(o, centres, r)
         sub = view.subset(g.apply(T_cam_field, sil))
         if sub is None or len(sub) == 0:
-            return
+            return None
         ds, depth = d[:, sub], view.depth[sub]
         acc = np.zeros((len(sub), 3), np.float32)
         behind = view.col8[sub, :3].astype(np.float32)
@@ -252,6 +297,7 @@ class Renderer:
             shade = 0.7 + 0.35 * np.maximum(normal.T @ _LIGHT, 0.0)
             acc += np.where(seen[:, None], _ORANGE * shade[:, None], behind)
         view.col8[sub, :3] = np.clip(acc / k + 0.5, 0, 255).astype(np.uint8)
+        return sub
 
 
 def _outline(o: np.ndarray, centres: np.ndarray, radius_m: float) -> np.ndarray:

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from kerberos.sim.field_cast import FieldCaster
+from kerberos.sim.light import Light
 from kerberos.sim.render import Renderer
 from kerberos.sim.scene import RobotBox, Scene
 from kerberos.world import geometry as g
@@ -208,3 +209,23 @@ def test_writes_into_a_view_and_rejects_bad_arguments(renderer):
         renderer.render_stereo("middle", Scene((0, 0, 0.11), STILL, KEEPER), HOME, 0.0, shared[0])
     with pytest.raises(ValueError):
         renderer.render_fisheye(Scene((0, 0, 0.11), STILL, KEEPER), shared[0])
+
+
+def test_a_camera_standing_still_renders_as_if_cast_anew():
+    """While a pose repeats the renderer reuses its static field (kerberos.sim.render._Still):
+    every frame must come out exactly as from a renderer that casts every frame, under an
+    uneven hall light, with a ball moving past a robot and blurred, on both camera kinds."""
+    light = Light.draw(5)
+    cached, fresh = (Renderer(FIELD, ROBOT, seed=7, noise_sigma=0.0, light=light) for _ in range(2))
+    elsewhere = Scene(NO_BALL, STILL, (-3.0, -1.0, 0.4))
+    for k in range(6):  # the ball crosses in front of and behind the robot, fast enough to blur
+        ball = (-2.9 + 0.25 * k, -0.9 + 0.3 * k, 0.11 if k % 2 else 0.3)
+        scene = Scene(ball, (6.0, 7.0, 0.0), KEEPER, (RobotBox(-2.2, -0.1, 0.3 * k),))
+        for render in (lambda r, s: stereo(r, s, "right"), fisheye):
+            got = render(cached, scene)
+            want = render(fresh, scene)
+            render(fresh, elsewhere)  # the reference never sees one pose twice in a row
+            assert np.array_equal(got, want), f"frame {k}"
+    views = cached._views
+    assert views["right"].still is not None and views["fisheye"].still is not None  # the cache was used
+    assert fresh._views["right"].still is None
