@@ -74,15 +74,33 @@ class LightPainter:
     def __init__(self, light: Light) -> None:
         self.light = light
         self.grid, self.x0, self.y0 = light.grid()
+        self._cells = self.grid.ravel()
         self.gains = (channel_gains(light.kelvin) * light.brightness).astype(np.float32)
+        self._gains4 = np.append(self.gains, np.float32(1.0))  # the pad byte rides along
 
     def apply(self, col8: np.ndarray, origin: np.ndarray, d: np.ndarray, depth: np.ndarray) -> None:
-        """col8 (n, 4) uint8 BGR+pad, in place; rays ``origin`` (3,) + ``depth`` (n,) * ``d`` (3, n)."""
+        """col8 (n, 4) uint8 BGR+pad, in place; rays ``origin`` (3,) + ``depth`` (n,) * ``d`` (3, n).
+
+        Each pixel takes the gain of the grid cell its ray ends in (the nearest cell at the
+        grid's edge, cell 0 for a ray that ends nowhere), rounded half up, saturated at 255.
+        """
         with np.errstate(invalid="ignore", over="ignore"):
             x = origin[0] + depth * d[0]
             y = origin[1] + depth * d[1]
         gy, gx = self.grid.shape
-        i = np.clip(np.nan_to_num((y - self.y0) / GRID_M, nan=0.0), 0, gy - 1).astype(np.intp)
-        j = np.clip(np.nan_to_num((x - self.x0) / GRID_M, nan=0.0), 0, gx - 1).astype(np.intp)
-        gain = self.grid[i, j][:, None] * self.gains[None, :]
-        col8[:, :3] = np.clip(col8[:, :3] * gain + 0.5, 0, 255).astype(np.uint8)
+        x -= self.x0
+        x /= GRID_M
+        y -= self.y0
+        y /= GRID_M
+        for v, top in ((x, gx - 1), (y, gy - 1)):
+            np.fmax(v, 0.0, out=v)  # fmax: NaN (a ray to nowhere) becomes 0
+            np.minimum(v, top, out=v)
+        cell = y.astype(np.intp)
+        cell *= gx
+        cell += x.astype(np.intp)
+        lit = self._cells[cell][:, None] * self._gains4
+        lit *= col8
+        lit += np.float32(0.5)
+        np.minimum(lit, 255.0, out=lit)
+        lit[:, 3] = 255.0
+        np.copyto(col8, lit, casting="unsafe")
