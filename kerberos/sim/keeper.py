@@ -62,6 +62,11 @@ class SimKeeper:
         self._wheel = [0.0, 0.0]
         self._v = self._omega = 0.0
         self._wheel_dist = [0.0, 0.0]
+        # what _drive and _clamp use every millisecond, looked up once
+        self._half_base = robot.wheel_base_m / 2
+        self._half_lw = (robot.body_length_m / 2, robot.body_width_m / 2)
+        self._mouth = field.half_goal_width_m - field.post_radius_m
+        self._field_half = (field.half_length_m, field.half_width_m, field.goal_depth_m)
         # pan stepper (continuous position, steps; signed speed, steps/s)
         rps = robot.pan_rad_per_step()
         self._pan_lo = math.ceil((robot.pan_min_rad - robot.pan_home_rad) / rps)
@@ -124,15 +129,16 @@ class SimKeeper:
         return (self._wheel[0], self._wheel[1])
 
     def _drive(self, dt: float) -> None:
-        half_b = self.robot.wheel_base_m / 2
+        half_b = self._half_base
         ground = [self._v - self._omega * half_b, self._v + self._omega * half_b]
+        wheel, cmd, scale, dist = self._wheel, self._cmd, self._wheel_scale, self._wheel_dist
+        dw = MOTOR_ACCEL_MPS2 * dt
+        dg = TRACTION_ACCEL_MPS2 * dt
         for i in (0, 1):
-            dw = MOTOR_ACCEL_MPS2 * dt
-            self._wheel[i] += min(dw, max(-dw, self._cmd[i] - self._wheel[i]))
-            self._wheel_dist[i] += self._wheel[i] * dt
+            wheel[i] += min(dw, max(-dw, cmd[i] - wheel[i]))
+            dist[i] += wheel[i] * dt
             # the floor pulls the contact point towards the wheel speed, up to the grip limit
-            dg = TRACTION_ACCEL_MPS2 * dt
-            ground[i] += min(dg, max(-dg, self._wheel[i] * self._wheel_scale[i] - ground[i]))
+            ground[i] += min(dg, max(-dg, wheel[i] * scale[i] - ground[i]))
         self._v = (ground[0] + ground[1]) / 2
         self._omega = (ground[1] - ground[0]) / self.robot.wheel_base_m
         mid = self._th + 0.5 * self._omega * dt
@@ -145,17 +151,17 @@ class SimKeeper:
 
     def _clamp(self, x: float, y: float) -> tuple[float, float, bool]:
         """Keep the footprint inside the border; it may back into a goal that it fits."""
-        f = self.field
         c, s = abs(math.cos(self._th)), abs(math.sin(self._th))
-        hl, hw = self.robot.body_length_m / 2, self.robot.body_width_m / 2
+        hl, hw = self._half_lw
         ex, ey = c * hl + s * hw, s * hl + c * hw
-        mouth = f.half_goal_width_m - f.post_radius_m
-        x_lim = f.half_length_m - ex
+        mouth = self._mouth
+        half_length, half_width, goal_depth = self._field_half
+        x_lim = half_length - ex
         if abs(y) + ey <= mouth:
-            x_lim += f.goal_depth_m
+            x_lim += goal_depth
         cx = min(x_lim, max(-x_lim, x))
-        in_goal = abs(cx) + ex > f.half_length_m
-        y_lim = (mouth if in_goal else f.half_width_m) - ey
+        in_goal = abs(cx) + ex > half_length
+        y_lim = (mouth if in_goal else half_width) - ey
         cy = min(y_lim, max(-y_lim, y))
         return cx, cy, (cx != x or cy != y)
 

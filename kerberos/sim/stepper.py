@@ -61,10 +61,19 @@ class StepperHead:
     def advance(self, dt_s: float) -> None:
         """Move everything on by ``dt_s`` seconds, in firmware ticks."""
         t = self._tick_left + dt_s
+        resting = self._resting()
         while t >= TICK_S - 1e-12:
-            self._tick()
+            if not resting:  # a tick at rest changes nothing
+                self._tick()
             t -= TICK_S
         self._tick_left = max(0.0, t)
+
+    def _resting(self) -> bool:
+        """At rest on its target: a tick leaves every state as it is (a fixed point of _tick)."""
+        half = self.backlash_steps / 2.0
+        return (not self.homing and self.count == self.target and self._frac == 0.0 and self.rate_sps == 0.0
+                and self.rotor_speed == 0.0 and self.rotor == float(self.count - self.lost)
+                and self.rotor - half <= self.head <= self.rotor + half)
 
     def _tick(self) -> None:
         if self.homing:
