@@ -89,7 +89,10 @@ class FieldCaster:
             mouth = toward & in_mouth & (hz < f.goal_height_m)
             p = np.flatnonzero(mouth)
             self._goal_inside(s, o, np.take(dc, p, axis=1), cand[p], col, depth)
-            p = np.flatnonzero(toward & ~wall & ~mouth)
+            # over the border: a ray already above the goal box there and not coming down
+            # cannot meet its outside (most of them: the hall)
+            above = (hz > f.goal_height_m) & (dc[2] >= 0)
+            p = np.flatnonzero(toward & ~wall & ~mouth & ~above)
             self._goal_outside(s, o, np.take(dc, p, axis=1), cand[p], col, depth)
 
     def _goal_inside(self, s: int, o, d, idx, col, depth) -> None:
