@@ -12,6 +12,7 @@ from pathlib import Path
 
 TARGET_OF_ORACLE = 0.95  # the project's saves / the oracle's, overall
 MAX_SIGN_CHANGES_PER_S = 1
+MAX_SUITE_WALL_S = 600.0  # the whole suite, three keepers, on a 2-core machine
 
 
 def _rate(num: int, den: int) -> float | None:
@@ -103,7 +104,9 @@ def _done_when(s: dict, classes: list[str]) -> dict:
             "met_no_oscillation": all((p.get("sign_changes_per_s_max") or {}).get(k, 0) <= MAX_SIGN_CHANGES_PER_S
                                       for k in OSCILLATION_KEYS),
             "project_kicks_on_stuck_ball": p.get("kicks_on_stuck_ball"),
-            "met_no_kick_on_stuck_ball": p.get("kicks_on_stuck_ball") == 0}
+            "met_no_kick_on_stuck_ball": p.get("kicks_on_stuck_ball") == 0,
+            # only a whole suite is held to the time (a stratified part is not)
+            "met_whole_suite_wall": (s["wall_s"] < MAX_SUITE_WALL_S) if s["shots"] == s["suite_size"] else None}
 
 
 def _class_order() -> tuple[str, ...]:
@@ -158,7 +161,10 @@ def format_table(s: dict) -> str:
         lines.append(f"no oscillation (target and heading <= {MAX_SIGN_CHANGES_PER_S} sign change per s): "
                      f"{'met' if d['met_no_oscillation'] else 'not met'}; "
                      f"no kick on a stuck ball: {'met' if d['met_no_kick_on_stuck_ball'] else 'not met'}")
-    lines.append(f"wall time {s['wall_s']} s on {s['cores']} cores")
+    met_wall = d.get("met_whole_suite_wall")
+    target = "" if met_wall is None else \
+        f" (the whole suite, target under {MAX_SUITE_WALL_S:.0f} s: {'met' if met_wall else 'not met'})"
+    lines.append(f"wall time {s['wall_s']} s on {s['cores']} cores{target}")
     return "\n".join(lines)
 
 

@@ -29,6 +29,12 @@ def test_the_bench_plays_every_keeper_and_writes_table_json_and_pictures(tmp_pat
     stack = doc["keepers"]["project"]
     assert stack["lockstep_timeouts"] == 0 and "sign_changes_per_s_max" in stack
     assert stack["kicks_on_stuck_ball"] == 0 and doc["done_when"]["project_over_oracle"] is not None
+    # two shots are not the whole suite: not held to its time
+    assert doc["done_when"]["met_whole_suite_wall"] is None and "target under" not in text.out
+    for wall_s, verdict in ((599.0, "met"), (600.0, "not met")):  # as if it had been the whole suite
+        whole = dict(doc, shots=doc["suite_size"], wall_s=wall_s)
+        whole["done_when"] = saves_report._done_when(whole, list(CLASSES[:2]))
+        assert f"target under 600 s: {verdict})" in saves_report.format_table(whole)
     for name in ["saves.png"] + [f"saves-{c}.png" for c in CLASSES[:2]]:
         img = cv2.imread(str(png / name))
         assert img is not None and img.shape[1] > 200, name
