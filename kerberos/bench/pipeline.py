@@ -19,6 +19,7 @@ import cv2
 import numpy as np
 
 from kerberos.config import VisionConfig
+from kerberos.sim.light import Light
 from kerberos.sim.render import Renderer
 from kerberos.sim.scene import RobotBox, Scene
 from kerberos.world.field import FieldConfig
@@ -46,11 +47,14 @@ def _time(fn, n: int) -> np.ndarray:
     return out
 
 
-def _scenes(n: int) -> list[Scene]:
+def _scenes(n: int, keeper_step_m: float = 0.0) -> list[Scene]:
+    """A ball and two robots at random; the keeper walks ``keeper_step_m`` a frame along its line
+    (0: it stands, and the renderer reuses its static field after the first frames)."""
     rng = np.random.default_rng(5)
+    x, y, th = KEEPER
     return [Scene((float(rng.uniform(-3.5, -1.0)), float(rng.uniform(-1.5, 1.5)), 0.11),
-                  (float(rng.uniform(-4, -1)), float(rng.uniform(-1, 1)), 0.0), KEEPER,
-                  (RobotBox(-1.0, 1.2, 0.3), RobotBox(0.5, -1.0, 2.0))) for _ in range(n)]
+                  (float(rng.uniform(-4, -1)), float(rng.uniform(-1, 1)), 0.0), (x, y + i * keeper_step_m, th),
+                  (RobotBox(-1.0, 1.2, 0.3), RobotBox(0.5, -1.0, 2.0))) for i in range(n)]
 
 
 def run(n_frames: int = 200, parts: tuple[str, ...] = ("render", "vision")) -> dict:
@@ -61,10 +65,13 @@ def run(n_frames: int = 200, parts: tuple[str, ...] = ("render", "vision")) -> d
     left = np.zeros((240, 320, 3), np.uint8)
     fish = np.zeros((400, 400, 3), np.uint8)
     results = {"floor": _time(lambda i: cv2.cvtColor(left, cv2.COLOR_BGR2HSV), n_frames)}
-    if "render" in parts:
-        results["render stereo (one camera)"] = _time(
-            lambda i: renderer.render_stereo("left", scenes[i], pan, 0.0, left), n_frames)
-        results["render fisheye"] = _time(lambda i: renderer.render_fisheye(scenes[i], fish), n_frames)
+    if "render" in parts:  # as a match renders: under a hall's light, the keeper moving or standing
+        for how, step in (("", 0.002), (", standing", 0.0)):
+            lit = Renderer(field, robot, seed=1, light=Light.draw(1))
+            walk = _scenes(n_frames, step)
+            results[f"render stereo (one camera){how}"] = _time(
+                lambda i: lit.render_stereo("left", walk[i], pan, 0.0, left), n_frames)
+            results[f"render fisheye{how}"] = _time(lambda i: lit.render_fisheye(walk[i], fish), n_frames)
     if "vision" in parts:
         results.update(_vision(field, robot, renderer, scenes, n_frames))
     return {"n": n_frames, "us": results}
@@ -112,10 +119,10 @@ def format_table(result: dict) -> str:
     us = result["us"]
     floor = float(np.median(us["floor"]))
     lines = [f"per-frame work, n={result['n']}; ratios to the floor (cv2 BGR->HSV of 320x240 = {floor:.0f} us)",
-             f"{'step':<34}{'p50 us':>10}{'p99 us':>10}{'p50 / floor':>14}"]
+             f"{'step':<38}{'p50 us':>10}{'p99 us':>10}{'p50 / floor':>14}"]
     for name, t in us.items():
         p50, p99 = float(np.median(t)), float(np.percentile(t, 99))
-        lines.append(f"{name:<34}{p50:>10.0f}{p99:>10.0f}{p50 / floor:>14.1f}")
+        lines.append(f"{name:<38}{p50:>10.0f}{p99:>10.0f}{p50 / floor:>14.1f}")
     return "\n".join(lines)
 
 
@@ -187,7 +194,7 @@ def speed_summary(result: dict) -> dict:
 def format_speed(summary: dict) -> str:
     lines = [f"640x480, one core; ratios to the floor (inRange + connectedComponentsWithStats of the same frame "
              f"= {summary['floor_p50_us']:.0f} us)",
-             f"{'step':<34}{'p50 us':>10}{'p99 us':>10}{'p50 / floor':>14}{'target':>10}{'':>9}"]
+             f"{'step':<38}{'p50 us':>10}{'p99 us':>10}{'p50 / floor':>14}{'target':>10}{'':>9}"]
     for name, r in summary.items():
         if name == "floor_p50_us":
             continue

@@ -24,7 +24,8 @@ def test_pipeline_bench_reports_every_step_against_its_floor():
     from kerberos.bench.pipeline import format_table, run
 
     result = run(n_frames=3)
-    assert {"floor", "render stereo (one camera)", "render fisheye", "stereo locate (pair)", "fisheye locate",
+    assert {"floor", "render stereo (one camera)", "render fisheye", "render stereo (one camera), standing",
+            "render fisheye, standing", "stereo locate (pair)", "fisheye locate",
             "colour table classify 320x240", "RPS update + planner decision"} == set(result["us"])
     assert all(len(t) == 3 and (t > 0).all() for t in result["us"].values())
     assert "p50 / floor" in format_table(result)
