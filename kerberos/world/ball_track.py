@@ -17,6 +17,7 @@ single outlier is dropped (seed 5.2.4's slow adaptation to a change of direction
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -88,6 +89,19 @@ class TrackConfig:
     confirm_cos: float = 0.5  # "the same side": cosine between the two points' residuals
     min_std_m: float = 0.03  # the seed's not-moving check (5.2.3)
     airborne_margin_m: float = 0.10  # a point this far above rolling height is in the air
+    # a point up to this much older than the newest is put in its place (the stereo pair, matched
+    # on the right camera's later frame, reports after a fisheye frame captured after it); older,
+    # or arriving while a suspect point is held, it is dropped (0: every older point dropped)
+    late_max_s: float = 0.06
+    # a kick starts where the ball left its old track (a ball at rest: where it lay): that point,
+    # at the time the new track's points place it, becomes the new track's first (one frame
+    # sooner ready, and a long lever for the direction); only when their line passes within this
+    kick_origin_m: float | None = 0.20
+    # a velocity change smaller than this is no kick to anchor (a ball at rest placed anew)
+    kick_origin_min_speed_mps: float = 0.3
+    # the new points time the rest point once they span this long (a fisheye fix 2 ms before
+    # the stereo pair's times nothing)
+    kick_origin_min_span_s: float = 0.02
     fit_gravity: bool = False
     ballistics: BallisticsConfig = field(default_factory=BallisticsConfig)
     kalman: KalmanConfig = field(default_factory=KalmanConfig)
@@ -212,6 +226,7 @@ class BallTrack:
         self._t_base_ns = 0
         self._last: tuple[int, float, float, float] | None = None  # newest point in the model
         self._window: deque[tuple[float, float, float, float, float]] = deque(maxlen=self.cfg.n_points)
+        self._kick_from: tuple[int, tuple, tuple, float] | None = None  # where the old track was left
 
     def __len__(self) -> int:
         return len(self._model)
@@ -238,27 +253,124 @@ class BallTrack:
     def add(self, t_ns: int, x_m: float, y_m: float, z_m: float, sigma_m: float = 0.0) -> bool:
         """Add an observation; returns True when it disagreed with the track and reset it.
 
-        Points older than the newest one are ignored (a slow pipeline's late frame).
+        A point older than the newest one (a slower pipeline's frame) is put in its place if it
+        agrees with the track (``add_late``), else ignored.
         """
         point = (t_ns, x_m, y_m, z_m)
         newest = self._gate.pending or self._last
         if newest is not None and t_ns < newest[0]:
+            self.add_late(t_ns, x_m, y_m, z_m, sigma_m)
             return False
         if self.ready:
             px, py, pz = self.predict(t_ns)
             dz = max(z_m, self.ball_radius_m) - pz if self._model.three_d else 0.0
             residual = (x_m - px, y_m - py, dz)
-            verdict = self._gate.check(point, residual, sigma_m, self._suspect_gate())
+            suspect = self._suspect_gate()
+            verdict = self._gate.check(point, residual, sigma_m, suspect)
             if verdict.action == RESET:
+                origin = self._leave_point()
                 self.clear()
                 self.resets += 1
                 for p in verdict.restart:
                     self._append(*p, sigma_m)
+                self._kick_from = origin
+                if origin is not None:
+                    self._place_kick_origin()
                 return True
             if verdict.action == HOLD:
                 return False
         self._append(*point, sigma_m)
+        if self._kick_from is not None:
+            self._place_kick_origin()
         return False
+
+    def add_late(self, t_ns: int, x_m: float, y_m: float, z_m: float, sigma_m: float = 0.0) -> bool:
+        """Put a point older than the newest into the track in its time order; True if taken.
+
+        Only within ``late_max_s`` of the newest point and after the track's first, while no
+        suspect point is held, into a model that refits from its points (not the Kalman filter,
+        nor a young window after a bounce that predicts from the bounce); into a ready track only
+        within the suspect gate of its prediction at the point's time: a late point never resets
+        a track. The model is refitted from its own points with this one among them.
+        """
+        n = len(self._model)
+        if (self._last is None or self._gate.pending is not None or isinstance(self._model, KalmanModel)
+                or (self.ready and n < self.cfg.min_points) or (self._last[0] - t_ns) * 1e-9 > self.cfg.late_max_s):
+            return False
+        pts = list(self._window)[-n:]
+        t_s = self._t(t_ns)
+        if t_s <= pts[0][0] or any(p[0] == t_s for p in pts):
+            return False
+        if self.ready:
+            px, py, pz = self.predict(t_ns)
+            dz = max(z_m, self.ball_radius_m) - pz if self._model.three_d else 0.0
+            gate = self._suspect_gate()
+            gate = max(self.cfg.suspect_residual_m if gate is None else gate, self.cfg.suspect_sigmas * sigma_m)
+            if math.sqrt((x_m - px) ** 2 + (y_m - py) ** 2 + dz * dz) > gate:
+                return False
+        pts.append((t_s, x_m, y_m, z_m, max(sigma_m, MIN_SIGMA_M)))
+        pts.sort(key=lambda p: p[0])
+        self._refit(pts[-self.cfg.n_points:])
+        if self._kick_from is not None:
+            self._place_kick_origin()
+        return True
+
+    def _refit(self, pts: list[tuple[float, float, float, float, float]]) -> None:
+        """The model and the window from ``pts`` (seconds in the track's time base), in order."""
+        self._model.clear()
+        self._window.clear()
+        for p in pts:
+            self._model.add(*p)
+            self._window.append(p)
+
+    def _leave_point(self) -> tuple[int, tuple, tuple, float] | None:
+        """(t_ns, position, velocity, sigma_m) of the old track at its newest point, if on."""
+        if self.cfg.kick_origin_m is None or self._last is None:
+            return None
+        t_ns = self._last[0]
+        unc = self.uncertainty(t_ns)
+        sigma = max(MIN_SIGMA_M, math.sqrt(max(unc.var_m2[0], unc.var_m2[1]))) if unc else MIN_SIGMA_M
+        moving = self._model.is_moving(self.cfg.min_std_m)
+        v = self._model.velocity() if moving else (0.0, 0.0, 0.0)
+        return t_ns, self._model.position_at(self._t(t_ns)), v, sigma
+
+    def _place_kick_origin(self) -> None:
+        """Put where the ball left its old track first in the new one, once it can be timed.
+
+        The ball left the old track (a ball at rest: its rest point) between the old track's
+        newest point and the new track's first. The time is where the line through the new
+        points, once they span ``kick_origin_min_span_s``, passes nearest the old track
+        carried on at its velocity; the point is the old track's there. Too far from the new
+        line, a time outside that interval by more than the interval, or a new track too little
+        different from the old to be a kick: no anchor (a ball placed anew, or new points that
+        are not one straight kick).
+        """
+        pts = list(self._window)
+        if len(pts) < 2 or pts[-1][0] - pts[0][0] < self.cfg.kick_origin_min_span_s:
+            return
+        t_old_ns, pa, va, sigma0 = self._kick_from
+        self._kick_from = None
+        n = len(pts)
+        tm = sum(p[0] for p in pts) / n
+        pm = [sum(p[1 + k] for p in pts) / n for k in range(3)]
+        stt = sum((p[0] - tm) ** 2 for p in pts)
+        v = [sum((p[0] - tm) * (p[1 + k] - pm[k]) for p in pts) / stt for k in range(3)]
+        t_old, t_first = self._t(t_old_ns), pts[0][0]
+        # old(t) - new(t) = c + w t: nearest at t = -c.w / w.w
+        w = [va[k] - v[k] for k in range(3)]
+        c = [pa[k] - va[k] * t_old - pm[k] + v[k] * tm for k in range(3)]
+        w2 = sum(x * x for x in w)
+        if w2 < self.cfg.kick_origin_min_speed_mps ** 2:
+            return
+        tk = -sum(c[k] * w[k] for k in range(3)) / w2
+        if not t_old - (t_first - t_old) <= tk <= t_first:
+            return
+        tk = max(tk, t_old)
+        if math.sqrt(sum((c[k] + w[k] * tk) ** 2 for k in range(3))) > self.cfg.kick_origin_m:
+            return
+        p0 = [pa[k] + va[k] * (tk - t_old) for k in range(3)]
+        p0[2] = max(p0[2], self.ball_radius_m)
+        self._refit([(tk, *p0, sigma0)] + pts)
 
     def _suspect_gate(self) -> float | None:
         """The suspect gate for the next point: tighter while the ball lies still."""

@@ -172,3 +172,80 @@ def test_kalman_3d_follows_a_lob_across_its_bounce():
 def test_track_config_names_its_models():
     with pytest.raises(ValueError):
         TrackConfig(model="spline")
+
+
+def _lie_then_kick(track, n_still=25, to=(0.0, 0.5), speed=5.0, n_after=4, jump=None, noise=0.0,
+                   seed=0):
+    """A ball lying at (3, 0) for ``n_still`` frames, then shot at ``speed`` towards ``to``, 13 ms
+    after the last still frame; or, with ``jump``, lifted and laid down at ``jump`` (a ball
+    placed anew). Returns per frame its time and whether the track had a moving ball after it."""
+    rng = np.random.default_rng(seed)
+    kick_t = (n_still - 1) * DT + 0.013
+    d = np.subtract(to, (3.0, 0.0))
+    u = d / np.linalg.norm(d)
+    out = []
+    for i in range(n_still + n_after):
+        t = i * DT
+        if jump is not None:
+            x, y = (3.0, 0.0) if t < kick_t else jump
+        else:
+            x, y = np.add((3.0, 0.0), u * speed * max(0.0, t - kick_t))
+        e = rng.normal(0.0, noise, 2)
+        track.add(T0_NS + round(t * NS), x + e[0], y + e[1], R, sigma_m=max(noise, 0.005))
+        out.append((t, track.ready and track.is_moving()))
+    return out
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_a_kick_from_rest_starts_where_the_ball_lay(model):
+    """The second frame after the kick gives the shot: the rest point is its first point, at the
+    time the new points place it."""
+    track = BallTrack(TrackConfig(model=model), R)
+    frames = _lie_then_kick(track, n_after=2)
+    assert track.resets == 1 and frames[-1][1] and not frames[-2][1]
+    t_until, y, _ = track.crossing_x(0.0, T0_NS + round(frames[-1][0] * NS))
+    assert y == pytest.approx(0.5, abs=1e-6)
+    assert track.velocity()[:2] == pytest.approx(tuple(5.0 * np.array((-3.0, 0.5)) / math.hypot(3.0, 0.5)), abs=0.01)
+    # without the rest point the same track needs a third frame
+    plain = BallTrack(TrackConfig(model=model, kick_origin_m=None), R)
+    assert not _lie_then_kick(plain, n_after=2)[-1][1]
+    assert _lie_then_kick(BallTrack(TrackConfig(model=model, kick_origin_m=None), R), n_after=3)[-1][1]
+
+
+def test_the_rest_point_steadies_the_first_direction_of_a_noisy_kick():
+    """Over 200 noisy kicks (1 cm): with the rest point the first crossing comes a frame sooner
+    and about as near the truth as the kick's own three points a frame later; at that frame,
+    nearer."""
+    def err(origin_m, n_after, seed):
+        track = BallTrack(TrackConfig(kick_origin_m=origin_m), R)
+        frames = _lie_then_kick(track, n_after=n_after, noise=0.01, seed=seed)
+        assert frames[-1][1] and frames[-2][1] == (n_after - (origin_m is None) > 2)
+        return abs(track.crossing_x(0.0, T0_NS + round(frames[-1][0] * NS))[1] - 0.5)
+    sooner = np.percentile([err(0.2, 2, s) for s in range(200)], [50, 95])
+    with_rest = np.percentile([err(0.2, 3, s) for s in range(200)], [50, 95])
+    without = np.percentile([err(None, 3, s) for s in range(200)], [50, 95])
+    assert np.all(sooner < 1.15 * without) and np.all(with_rest < 0.8 * without)
+
+
+def test_a_ball_placed_anew_is_not_taken_for_a_kick_from_where_it_lay():
+    track = BallTrack(TrackConfig(), R)
+    frames = _lie_then_kick(track, n_after=3, jump=(2.0, 1.0))
+    assert track.resets == 1 and not frames[-1][1]
+    assert track.predict(T0_NS + round(frames[-1][0] * NS)) == pytest.approx((2.0, 1.0, R), abs=1e-6)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_a_deflection_starts_where_the_ball_left_its_old_track(model):
+    """A ball rolling along -x turned along +y: the point where it turned starts the new track,
+    which is ready a frame sooner than from its own points, with the new velocity."""
+    def first_ready(origin_m):
+        for n in range(16, 25):
+            track = BallTrack(TrackConfig(model=model, kick_origin_m=origin_m), R)
+            _roll_then_kick(track, noise=0.0, n=n)
+            vx, vy, _ = track.velocity()
+            if track.resets and track.ready and vy > 1.0:
+                return n, (vx, vy)
+    n_plain, _ = first_ready(None)
+    n_anchor, v = first_ready(0.2)
+    assert n_anchor == n_plain - 1
+    assert v == pytest.approx((0.0, 4.0), abs=0.05)
