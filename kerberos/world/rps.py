@@ -23,6 +23,7 @@ _NS = 1_000_000_000
 NO_CAUSE = ("none", 0, 0)  # (camera, seq, capture t_ns) of a state no frame caused
 _POS_LIMIT = 100.0  # WorldState position range
 _VEL_LIMIT = 50.0  # WorldState velocity range
+MERGES = ("priority", "weighted", "both")
 
 
 @dataclass(frozen=True, slots=True)
@@ -33,10 +34,12 @@ class RPSConfig:
     team_ball_ttl_s: float = 1.0  # a team ball (another robot's, via the coach) this long
     stereo_hold_s: float = 0.08  # a fisheye ball does not override a stereo one this young
     # "priority" (seed 5.1.7: a fisheye ball never overrides a stereo one younger than
-    # stereo_hold_s, so at 25 Hz the fisheye is unused while the stereo sees the ball) or
-    # "weighted" (fuse fisheye into the stereo track by inverse variance: twice the points; a
-    # ball kicked from rest was moving with the right speed 40 ms sooner, measured)
-    merge: str = "weighted"
+    # stereo_hold_s, so at 25 Hz the fisheye is unused while the stereo sees the ball),
+    # "weighted" (fuse a fisheye fix with the stereo track's prediction by inverse variance and
+    # add that; a ball kicked from rest was moving with the right speed 40 ms sooner than with
+    # "priority", measured) or "both" (every fix into the track at its own capture time, a
+    # stereo fix that reports after a later fisheye one put in its place)
+    merge: str = "both"
     stereo_rel_sigma: float = 0.10  # stereo error ~10% of the distance (seed 4.3.6)
     fisheye_rel_sigma: float = 0.10  # fisheye radius error ~10% on the ground (seed 4.4.3)
     min_sigma_m: float = 0.02
@@ -46,8 +49,8 @@ class RPSConfig:
     track: TrackConfig = field(default_factory=TrackConfig)
 
     def __post_init__(self) -> None:
-        if self.merge not in ("priority", "weighted"):
-            raise ValueError(f"rps.merge must be 'priority' or 'weighted', got {self.merge!r}")
+        if self.merge not in MERGES:
+            raise ValueError(f"rps.merge must be one of {MERGES}, got {self.merge!r}")
         for name in ("ball_ttl_s", "odom_history_s", "self_ttl_s"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"rps.{name} must be positive, got {getattr(self, name)}")
@@ -153,7 +156,7 @@ class RPS:
         self.ball = RPSBall(cfg.ball_ttl_s, BallTrack(cfg.track, field.ball_radius_m))
         self.me = RPSSelf(tuple(start_pose), cfg)
         self.pan_rad = robot.pan_home_rad
-        self.counts = {"used": 0, "unseen": 0, "overridden": 0, "untrusted": 0, "stale": 0}
+        self.counts = {"used": 0, "unseen": 0, "overridden": 0, "untrusted": 0, "stale": 0, "late": 0}
         self.team_ball: tuple[int, float, float] | None = None  # (seen at t_ns, x_m, y_m), field
 
     def on_team_ball(self, msg: TeamBall, now_ns: int) -> None:
@@ -224,7 +227,7 @@ class RPS:
             self.counts["untrusted"] += 1
             return False
         hold_ns = int(self.cfg.stereo_hold_s * _NS)
-        if ball.stereo_t_ns is not None and msg.t_ns - ball.stereo_t_ns < hold_ns:
+        if self.cfg.merge != "both" and ball.stereo_t_ns is not None and msg.t_ns - ball.stereo_t_ns < hold_ns:
             if self.cfg.merge != "weighted" or predicted is None:
                 self.counts["overridden"] += 1
                 return False
@@ -237,8 +240,10 @@ class RPS:
 
     def _use(self, msg: BallObservation, xyz: tuple, sigma: float) -> bool:
         if self.ball.t_ns is not None and msg.t_ns < self.ball.t_ns:
-            self.counts["stale"] += 1  # a slower pipeline's frame older than the ball we have
-            return False
+            # a slower pipeline's frame older than the ball we have: into the track in its place
+            late = self.cfg.merge == "both" and self.ball.track.add_late(msg.t_ns, *xyz, sigma_m=sigma)
+            self.counts["late" if late else "stale"] += 1
+            return late
         self.ball.track.add(msg.t_ns, *xyz, sigma_m=sigma)
         self.ball.update(msg.t_ns, msg.source, xyz, (msg.x_m, msg.y_m, msg.z_m))
         self.counts["used"] += 1

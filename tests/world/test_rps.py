@@ -67,7 +67,7 @@ def test_never_seen_ball_is_invalid():
 
 
 def test_fisheye_does_not_override_a_fresh_stereo_ball():
-    rps = make_rps()
+    rps = make_rps(merge="priority")  # the seed's rule (5.1.7)
     rps.on_ball(obs("stereo", T0, -2.0, 1.0), T0 + 30 * MS)
     ws = rps.on_ball(obs("fisheye", T0 + 50 * MS, -2.5, 0.0), T0 + 55 * MS)
     assert ws.ball_source == "prediction" and ws.obs_source == "fisheye"
@@ -179,3 +179,32 @@ def test_world_state_carries_the_balls_uncertainty_and_the_tracks_age():
     assert 0 < last.ball_var_y_m2 < 0.02 ** 2 and 0 < last.ball_var_vy_m2ps2 < first.ball_var_vy_m2ps2
     gone = rps.state(T0 + 5 * 1_000_000_000)
     assert not gone.ball_valid and gone.ball_var_x_m2 == 0.0 and gone.ball_track_points == 0
+
+
+def test_both_merge_puts_a_stereo_fix_reporting_after_a_later_fisheye_one_in_its_place():
+    """The stereo pair is matched on the right camera's frame after the left's, so its fix of
+    the left capture reports after the fisheye's fix of a frame 20 ms later: with ``"both"`` it
+    goes into the track at its own time (counted ``late``); with ``"weighted"`` it is stale."""
+    def play(merge):
+        rps = make_rps(merge=merge)
+        ws = None
+        for k in range(12):
+            t = T0 + k * 40 * MS
+            rps.on_odometry(odo(t, *HOME[:2]))
+            ws = rps.on_ball(obs("fisheye", t + 20 * MS, -1.0 - 4.0 * (k * 0.04 + 0.02), 0.3), t + 21 * MS)
+            ws = rps.on_ball(obs("stereo", t, -1.0 - 4.0 * k * 0.04, 0.3), t + 42 * MS)
+        return rps, ws
+    both, ws = play("both")
+    assert both.counts["late"] >= 10 and both.counts["stale"] <= 1  # the first: before the track's first
+    assert ws.ball_track_points == 10 and ws.ball_vx_mps == pytest.approx(-4.0, abs=1e-3)
+    weighted, _ = play("weighted")
+    assert weighted.counts["stale"] >= 10 and weighted.counts["late"] == 0
+
+
+def test_a_late_fix_off_the_track_is_not_taken_and_never_resets_it():
+    rps = make_rps()
+    for k in range(10):
+        rps.on_ball(obs("fisheye", T0 + k * 40 * MS, -2.0, 0.5), T0 + k * 40 * MS + MS)
+    ws = rps.on_ball(obs("stereo", T0 + 340 * MS, -1.5, 0.5), T0 + 380 * MS)  # 50 cm off, late
+    assert rps.counts["stale"] == 1 and rps.ball.track.resets == 0
+    assert (ws.ball_x_m, ws.ball_y_m) == pytest.approx((-2.0, 0.5))
