@@ -89,6 +89,9 @@ class PlannerConfig:
     stuck_speed_mps: float = 0.25
     stuck_hysteresis_m: float = 0.05
     sweep_past_m: float = 0.5  # a ball behind the keeper is swept out: drive this far past it
+    # ... to the side it lies on; a ball straight behind the keeper's centre would flip the side
+    # with every frame's noise: the side changes only once the ball is this far on the other
+    sweep_side_hysteresis_m: float = 0.05
     kick_lead_s: float = 0.04  # kick command to plate out (the kicker board's latency)
     kick_window_ms: int = 150  # the project's plate stays out this long
     kick_min_approach_mps: float = 0.4  # a ball slower at the side is not kicked (stuck, resting)
@@ -287,6 +290,7 @@ class Planner:
         self._far_y: float | None = None  # the far target held inside its dead band
         self._far_recent: deque[float] = deque(maxlen=max(1, cfg.far_median_of))
         self._shot_y: float | None = None  # the last shot target, held while the track restarts
+        self._sweep_side: float | None = None  # +1 / -1: the side a ball behind is swept to
 
     def decide(self, state: WorldState, now_ns: int) -> PlannerOutput:
         v = self._view(state, now_ns)
@@ -297,6 +301,8 @@ class Planner:
             self._far_recent.clear()
         if self.situation != "shot":
             self._shot_y = None
+        if self.situation != "behind":
+            self._sweep_side = None
         target = self._rule()(self, v)
         kick = self._kick_project(v, state, now_ns) if self.project else self._kick(v, state, now_ns)
         pan = self._pan(v, state)
@@ -427,8 +433,10 @@ class Planner:
         reach = self.robot.body_width_m / 2 + self.field.ball_radius_m
         if v.bx < v.sx - reach:
             return self._stay(v)
-        side = 1.0 if v.by >= v.sy else -1.0
-        y = v.by + side * self.cfg.sweep_past_m
+        d = v.by - v.sy
+        if self._sweep_side is None or d * self._sweep_side < -self.cfg.sweep_side_hysteresis_m:
+            self._sweep_side = 1.0 if d >= 0.0 else -1.0
+        y = v.by + self._sweep_side * self.cfg.sweep_past_m
         limit = self.field.half_goal_width_m + self.cfg.sweep_past_m
         return _Target(v.sx, max(-limit, min(limit, y)), "fast")
 

@@ -206,6 +206,21 @@ def test_a_ball_behind_the_keeper_is_swept_out_along_the_goal_line():
     assert out.decision.situation == "far"
 
 
+def test_a_ball_straight_behind_the_keeper_is_swept_to_one_side_whatever_its_noise():
+    """The side is kept until the ball lies 5 cm on the other one (the hysteresis)."""
+    p = planner(sweep_past_m=0.5)
+    me, rng = (BASE_X, 0.1), np.random.default_rng(5)
+    sides = []
+    for k in range(50):
+        ball = (BASE_X - 0.15, 0.1 + rng.normal(0.0, 0.015))
+        out = p.decide(ws(t_ns=T0 + k * 20 * MS, ball=ball, me=me), T0 + k * 20 * MS)
+        assert out.decision.situation == "behind"
+        sides.append(np.sign(out.drive.target_y_m - ball[1]))
+    assert len(set(sides)) == 1
+    out = p.decide(ws(t_ns=T0 + 50 * 20 * MS, ball=(BASE_X - 0.15, 0.1 - 0.06 * sides[0]), me=me), T0 + 50 * 20 * MS)
+    assert np.sign(out.drive.target_y_m - (0.1 - 0.06 * sides[0])) == -sides[0]
+
+
 def _in_front(gap_m, along_m=0.0):
     """Field point of a ball whose surface is ``gap_m`` in front of the keeper's field side."""
     return BASE_X + HALF + R + gap_m, along_m
