@@ -10,6 +10,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
+
 TARGET_OF_ORACLE = 0.95  # the project's saves / the oracle's, overall
 MAX_SIGN_CHANGES_PER_S = 1
 MAX_SUITE_WALL_S = 600.0  # the whole suite, three keepers, on a 2-core machine
@@ -43,7 +45,19 @@ def _stack_extras(rows: list[dict]) -> dict:
             "staged_s_mean": round(sum(r["staged_s"] for r in rows) / len(rows), 3),
             "odometry_error_m_max": max((r.get("odometry_error_m", 0.0) for r in rows), default=0.0),
             "odometry_error_m_last": rows[-1].get("odometry_error_m"),
-            "odometry_error_deg_max": max((r.get("odometry_error_deg", 0.0) for r in rows), default=0.0)}
+            "odometry_error_deg_max": max((r.get("odometry_error_deg", 0.0) for r in rows), default=0.0),
+            "reaction": {k: _reaction(rows, k) for k in ("moving_s", "sent_s")}}
+
+
+def _reaction(rows: list[dict], key: str) -> dict:
+    """p50 / p90 over the on-target shots of a reaction time (``kerberos.sim.suite_play.Reaction``);
+    ``none``: shots where it never came."""
+    on = [r for r in rows if r["on_target"]]
+    vals = sorted(r[key] for r in on if r.get(key) is not None)
+    if not vals:
+        return {"n": 0, "p50": None, "p90": None, "none": len(on)}
+    return {"n": len(vals), "p50": float(np.percentile(vals, 50, method="inverted_cdf")),
+            "p90": float(np.percentile(vals, 90, method="inverted_cdf")), "none": len(on) - len(vals)}
 
 
 OSCILLATION_KEYS = ("target", "heading")  # issue 8: "the keeper's target and heading change sign at most once per second"
@@ -146,6 +160,12 @@ def format_table(s: dict) -> str:
                      f"worst: {k['sign_changes_per_s_max']}; staging {k['staged_s_mean']} s; odometry error "
                      f"max {k['odometry_error_m_max']} m / {k['odometry_error_deg_max']} deg, at the end "
                      f"{k['odometry_error_m_last']} m")
+            rx = k.get("reaction", {})
+            if rx.get("moving_s", {}).get("n"):
+                extra += "; after the shot (p50 / p90, on target): " + ", ".join(
+                    f"{label} {rx[key]['p50']:.3f} / {rx[key]['p90']:.3f} s"
+                    for key, label in (("moving_s", "the RPS calls the ball moving"), ("sent_s", "the keeper sent"))
+                    if rx[key]["n"])
         lines.append(f"{n}: wall {k['wall_s']} s, cpu {k['cpu_s']} s{extra}")
     if s.get("oracle_reaction"):
         lines.append("oracle holding still after the shot, saves / on target: " + ", ".join(

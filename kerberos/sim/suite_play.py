@@ -61,6 +61,39 @@ class SignWatch:
         return best
 
 
+class Reaction:
+    """How soon after a shot the stack knew and acted, in the hall's time (seconds from the shot):
+
+    - ``moving_s``: the first world state about a frame captured after the shot that calls the
+      ball moving arrived;
+    - ``sent_s``: the first decision about such a frame that sends the keeper more than the
+      drive's hold (4 cm) from where the last decision before the shot sent it.
+
+    None when it never came during the shot (a shot into the corner the keeper already covers).
+    """
+
+    def __init__(self, t0_ns: int, before) -> None:
+        self.t0_ns = t0_ns
+        self._before = None if before is None else (before.target_x_m, before.target_y_m)
+        self.moving_s: float | None = None
+        self.sent_s: float | None = None
+
+    def state(self, now_ns: int, ws) -> None:
+        if self.moving_s is None and ws.t_ns > self.t0_ns and ws.ball_valid and ws.ball_moving:
+            self.moving_s = (now_ns - self.t0_ns) / 1e9
+
+    def decision(self, now_ns: int, d) -> None:
+        if self.sent_s is not None or d is None or d.t_ns <= self.t0_ns:
+            return
+        if self._before is None or math.hypot(d.target_x_m - self._before[0],
+                                              d.target_y_m - self._before[1]) > DEAD_BANDS["target"]:
+            self.sent_s = (now_ns - self.t0_ns) / 1e9
+
+    def figures(self) -> dict:
+        return {"moving_s": None if self.moving_s is None else round(self.moving_s, 3),
+                "sent_s": None if self.sent_s is None else round(self.sent_s, 3)}
+
+
 class SuitePlay(MatchPlay):
     """Plays suite shots (``kerberos.sim.suite.SuiteShot``); ``shot_stats`` holds what each did."""
 
@@ -126,6 +159,9 @@ class SuitePlay(MatchPlay):
         with lock:
             start_shot(w, shot)
             t0, kicks0 = w.t_ns, keeper.kicks_fired()
+        while len(self._states):  # the stack's states from before the shot
+            await self._states.get()
+        reaction = Reaction(t0, self.traffic.last_decision)
         ref = ShotReferee(shot.shot, t0, cfg.field, target=on, timeout_s=cfg.sim.shot_timeout_s)
         rec = ShotRecord(index=index, kind=shot.cls, from_m=tuple(shot.shot.from_m),
                          velocity_mps=tuple(shot.shot.velocity_mps), on_target=on)
@@ -133,6 +169,9 @@ class SuitePlay(MatchPlay):
         while outcome is None:
             events = await self._next_capture()
             hits += sum(e.kind == "kick" for e in events)
+            while len(self._states):
+                reaction.state(self.world.t_ns, (await self._states.get())[2])
+            reaction.decision(self.world.t_ns, self.traffic.last_decision)
             with lock:
                 t, ball, (kx, ky, _) = w.t_ns, w.ball, keeper.pose()
                 if not rec.ball_path or t - rec.ball_path[-1][0] >= PATH_SAMPLE_NS:
@@ -145,7 +184,7 @@ class SuitePlay(MatchPlay):
         script = w.script
         stats = {"kicks_fired": keeper.kicks_fired() - kicks0, "kicks_hit": hits,
                  "kicks_on_stuck_ball": script.wasted_kicks if script is not None else 0,
-                 "stuck_s": round(script.stuck_s, 3) if script is not None else 0.0}
+                 "stuck_s": round(script.stuck_s, 3) if script is not None else 0.0, **reaction.figures()}
         with lock:
             w.park_ball()
         return rec, stats

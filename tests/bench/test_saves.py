@@ -29,6 +29,10 @@ def test_the_bench_plays_every_keeper_and_writes_table_json_and_pictures(tmp_pat
     stack = doc["keepers"]["project"]
     assert stack["lockstep_timeouts"] == 0 and "sign_changes_per_s_max" in stack
     assert stack["kicks_on_stuck_ball"] == 0 and doc["done_when"]["project_over_oracle"] is not None
+    # how soon after each shot the stack saw the ball move and sent the keeper (the hall's time)
+    moving = stack["reaction"]["moving_s"]
+    assert moving["n"] + moving["none"] == stack["on_target"] and moving["n"] >= 1
+    assert 0.0 < moving["p50"] < 0.5 and "the RPS calls the ball moving" in text.out
     # two shots are not the whole suite: not held to its time
     assert doc["done_when"]["met_whole_suite_wall"] is None and "target under" not in text.out
     for wall_s, verdict in ((599.0, "met"), (600.0, "not met")):  # as if it had been the whole suite
