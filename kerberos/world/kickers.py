@@ -53,7 +53,9 @@ def timed_kick(v: SideView, ball_radius_m: float, zone_m: float, plate_half_m: f
 
     A kick fired now opens the plate ``lead_s`` later (the command's latency) for
     ``window_s``. It meets the ball when the ball enters the zone before the plate closes
-    and has not yet touched the side (and bounced off) before it opens.
+    and has not yet touched the side (and bounced off) before it opens, and while in the zone
+    with the plate out it passes in front of a plate: a ball coming across the side (a shot at
+    the post beside the keeper) is met where it crosses a plate, not only where it would touch.
     """
     if v.lvy_mps < min_approach_mps or v.gap_m < ball_radius_m - 0.02:
         return None
@@ -61,7 +63,16 @@ def timed_kick(v: SideView, ball_radius_m: float, zone_m: float, plate_half_m: f
     t_touch = (v.gap_m - ball_radius_m) / v.lvy_mps
     if t_in > lead_s + 0.5 * window_s or t_touch < lead_s - 0.5 * window_s:
         return None
-    x_at = v.lx_m + v.lvx_mps * max(0.0, t_touch)
-    if min(abs(x_at - off) for off in offsets_m) > plate_half_m:
-        return None
-    return x_at
+    t_b = max(0.0, t_touch)
+    t_a = max(0.0, min(max(t_in, lead_s), t_touch))
+    hits = [t for off in offsets_m if (t := _first_within(v.lx_m, v.lvx_mps, off, plate_half_m, t_a, t_b)) is not None]
+    return None if not hits else v.lx_m + v.lvx_mps * min(hits)
+
+
+def _first_within(x0: float, vx: float, centre: float, half: float, t_a: float, t_b: float) -> float | None:
+    """The first time in [t_a, t_b] at which x0 + vx t lies within ``half`` of ``centre``."""
+    if abs(vx) < 1e-9:
+        return t_a if abs(x0 - centre) <= half else None
+    lo, hi = sorted(((centre - half - x0) / vx, (centre + half - x0) / vx))
+    t = max(lo, t_a)
+    return t if t <= min(hi, t_b) else None

@@ -256,6 +256,22 @@ def test_kicks_are_timed_so_that_the_plate_meets_the_ball():
     assert planner().decide(ws(ball=_in_front(0.05, 0.3), v=(0.0, -2.0, 0.0)), T0).kick is None
 
 
+def test_a_ball_coming_across_the_side_is_kicked_where_it_passes_a_plate():
+    """A shot at the post beside the keeper: it would reach the side's line 0.46 m along it,
+    past both plates, but passes in front of one while the plate is out."""
+    from kerberos.world import kickers
+
+    plate_half = ROBOT.body_length_m / 4 + 0.5 * R
+    args = (R, ROBOT.kicker_zone_m, plate_half, ROBOT.kicker_offsets_m, 0.04, 0.15, 0.4)
+    across = kickers.SideView(0.0, 0.0, -4.0, 2.5, 0.40)
+    x = kickers.timed_kick(across, *args)
+    assert x is not None and abs(x - ROBOT.kicker_offsets_m[1]) <= plate_half
+    # it has passed the plates before the plate is out: no kick
+    assert kickers.timed_kick(kickers.SideView(-0.2, 0.0, -4.0, 2.5, 0.40), *args) is None
+    # straight at a plate: met where it touches, as before
+    assert kickers.timed_kick(kickers.SideView(0.1, 0.0, 0.0, 2.5, 0.40), *args) == pytest.approx(0.1)
+
+
 def test_the_head_follows_the_ball_smoothly_or_with_the_seeds_no_move_zone():
     ahead = -math.pi / 2
 
