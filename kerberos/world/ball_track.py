@@ -99,8 +99,8 @@ class TrackConfig:
     kick_origin_m: float | None = 0.20
     # a velocity change smaller than this is no kick to anchor (a ball at rest placed anew)
     kick_origin_min_speed_mps: float = 0.3
-    # the new points time the rest point once they span this long (a fisheye fix 2 ms before
-    # the stereo pair's times nothing)
+    # the new points time the old track's point once they span this long (two fixes a few
+    # milliseconds apart time nothing)
     kick_origin_min_span_s: float = 0.02
     fit_gravity: bool = False
     ballistics: BallisticsConfig = field(default_factory=BallisticsConfig)
@@ -262,11 +262,7 @@ class BallTrack:
             self.add_late(t_ns, x_m, y_m, z_m, sigma_m)
             return False
         if self.ready:
-            px, py, pz = self.predict(t_ns)
-            dz = max(z_m, self.ball_radius_m) - pz if self._model.three_d else 0.0
-            residual = (x_m - px, y_m - py, dz)
-            suspect = self._suspect_gate()
-            verdict = self._gate.check(point, residual, sigma_m, suspect)
+            verdict = self._gate.check(point, self._residual(point), sigma_m, self._suspect_gate())
             if verdict.action == RESET:
                 origin = self._leave_point()
                 self.clear()
@@ -302,11 +298,9 @@ class BallTrack:
         if t_s <= pts[0][0] or any(p[0] == t_s for p in pts):
             return False
         if self.ready:
-            px, py, pz = self.predict(t_ns)
-            dz = max(z_m, self.ball_radius_m) - pz if self._model.three_d else 0.0
             gate = self._suspect_gate()
             gate = max(self.cfg.suspect_residual_m if gate is None else gate, self.cfg.suspect_sigmas * sigma_m)
-            if math.sqrt((x_m - px) ** 2 + (y_m - py) ** 2 + dz * dz) > gate:
+            if math.hypot(*self._residual((t_ns, x_m, y_m, z_m))) > gate:
                 return False
         pts.append((t_s, x_m, y_m, z_m, max(sigma_m, MIN_SIGMA_M)))
         pts.sort(key=lambda p: p[0])
@@ -314,6 +308,12 @@ class BallTrack:
         if self._kick_from is not None:
             self._place_kick_origin()
         return True
+
+    def _residual(self, point: tuple[int, float, float, float]) -> tuple[float, float, float]:
+        """The point minus the track's prediction at its time (no height for a 2D model)."""
+        t_ns, x_m, y_m, z_m = point
+        px, py, pz = self.predict(t_ns)
+        return x_m - px, y_m - py, max(z_m, self.ball_radius_m) - pz if self._model.three_d else 0.0
 
     def _refit(self, pts: list[tuple[float, float, float, float, float]]) -> None:
         """The model and the window from ``pts`` (seconds in the track's time base), in order."""
