@@ -300,7 +300,7 @@ class BallTrack:
         if self.ready:
             gate = self._suspect_gate()
             gate = max(self.cfg.suspect_residual_m if gate is None else gate, self.cfg.suspect_sigmas * sigma_m)
-            if math.hypot(*self._residual((t_ns, x_m, y_m, z_m))) > gate:
+            if self.residual_m(t_ns, x_m, y_m, z_m) > gate:
                 return False
         pts.append((t_s, x_m, y_m, z_m, max(sigma_m, MIN_SIGMA_M)))
         pts.sort(key=lambda p: p[0])
@@ -314,6 +314,10 @@ class BallTrack:
         t_ns, x_m, y_m, z_m = point
         px, py, pz = self.predict(t_ns)
         return x_m - px, y_m - py, max(z_m, self.ball_radius_m) - pz if self._model.three_d else 0.0
+
+    def residual_m(self, t_ns: int, x_m: float, y_m: float, z_m: float) -> float:
+        """How far a point lies from the track's prediction at its time (the gate's measure)."""
+        return math.hypot(*self._residual((t_ns, x_m, y_m, z_m)))
 
     def _refit(self, pts: list[tuple[float, float, float, float, float]]) -> None:
         """The model and the window from ``pts`` (seconds in the track's time base), in order."""

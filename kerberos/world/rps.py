@@ -40,6 +40,10 @@ class RPSConfig:
     # "priority", measured) or "both" (every fix into the track at its own capture time, a
     # stereo fix that reports after a later fisheye one put in its place)
     merge: str = "both"
+    # a fix so far off the track that it would restart it at once is not used while the other
+    # camera's newest fix, captured within this, lay on the track (a stereo pair matched on
+    # something else than the ball, seen 0.7-1 m off it while the fisheye followed it); None: off
+    dispute_s: float | None = 0.05
     stereo_rel_sigma: float = 0.10  # stereo error ~10% of the distance (seed 4.3.6)
     fisheye_rel_sigma: float = 0.10  # fisheye radius error ~10% on the ground (seed 4.4.3)
     min_sigma_m: float = 0.02
@@ -156,7 +160,9 @@ class RPS:
         self.ball = RPSBall(cfg.ball_ttl_s, BallTrack(cfg.track, field.ball_radius_m))
         self.me = RPSSelf(tuple(start_pose), cfg)
         self.pan_rad = robot.pan_home_rad
-        self.counts = {"used": 0, "unseen": 0, "overridden": 0, "untrusted": 0, "stale": 0, "late": 0}
+        self.counts = {"used": 0, "unseen": 0, "overridden": 0, "untrusted": 0, "stale": 0, "late": 0,
+                       "disputed": 0}
+        self._fixes: dict[str, tuple[int, float]] = {}  # per camera: its newest fix's (t_ns, residual_m)
         self.team_ball: tuple[int, float, float] | None = None  # (seen at t_ns, x_m, y_m), field
 
     def on_team_ball(self, msg: TeamBall, now_ns: int) -> None:
@@ -238,7 +244,23 @@ class RPS:
             sigma = 1.0 / math.sqrt(ws + wf)
         return self._use(msg, xyz, sigma)
 
+    def _disputed(self, msg: BallObservation, xyz: tuple, sigma: float) -> bool:
+        """This fix would restart the track at once, but the other camera's newest fix, captured
+        within ``dispute_s`` of it, lay on the track: one of them sees something else, and the
+        track sides with the one it agrees with. A kick moves the ball in both cameras."""
+        track, tc = self.ball.track, self.cfg.track
+        if self.cfg.dispute_s is None or not track.ready:
+            return False
+        residual = track.residual_m(msg.t_ns, *xyz)
+        other = self._fixes.get("fisheye" if msg.source == "stereo" else "stereo")
+        self._fixes[msg.source] = (msg.t_ns, residual)
+        return (residual > max(tc.reset_residual_m, tc.reset_sigmas * sigma) and other is not None
+                and abs(msg.t_ns - other[0]) <= self.cfg.dispute_s * _NS and other[1] <= tc.suspect_residual_m)
+
     def _use(self, msg: BallObservation, xyz: tuple, sigma: float) -> bool:
+        if self._disputed(msg, xyz, sigma):
+            self.counts["disputed"] += 1
+            return False
         if self.ball.t_ns is not None and msg.t_ns < self.ball.t_ns:
             # a slower pipeline's frame older than the ball we have: into the track in its place
             late = self.cfg.merge == "both" and self.ball.track.add_late(msg.t_ns, *xyz, sigma_m=sigma)

@@ -208,3 +208,21 @@ def test_a_late_fix_off_the_track_is_not_taken_and_never_resets_it():
     ws = rps.on_ball(obs("stereo", T0 + 340 * MS, -1.5, 0.5), T0 + 380 * MS)  # 50 cm off, late
     assert rps.counts["stale"] == 1 and rps.ball.track.resets == 0
     assert (ws.ball_x_m, ws.ball_y_m) == pytest.approx((-2.0, 0.5))
+
+
+def test_a_fix_far_off_the_track_that_the_other_camera_contradicts_is_disputed_not_a_kick():
+    """The stereo pair matched on something else, 0.9 m off the ball the fisheye follows: with the
+    fisheye's fix 20 ms before on the track, the stereo fix is not used (counted ``disputed``) and
+    the track goes on; without a recent fisheye fix it restarts the track as a kick would."""
+    rps = make_rps()
+    for k in range(10):
+        t = T0 + k * 40 * MS
+        rps.on_ball(obs("fisheye", t, -1.5, -1.8), t + MS)
+    ghost = T0 + 380 * MS
+    ws = rps.on_ball(obs("stereo", ghost, -2.2, -2.4, sigma=0.05), ghost + 2 * MS)
+    assert rps.counts["disputed"] == 1 and rps.ball.track.resets == 0
+    assert (ws.ball_x_m, ws.ball_y_m) == pytest.approx((-1.5, -1.8), abs=1e-6)
+    # 100 ms after the fisheye's newest fix nothing contradicts it: a kick, the track restarts
+    ws = rps.on_ball(obs("stereo", ghost + 100 * MS, -2.2, -2.4, sigma=0.05), ghost + 102 * MS)
+    assert rps.counts["disputed"] == 1 and rps.ball.track.resets == 1
+    assert (ws.ball_x_m, ws.ball_y_m) == pytest.approx((-2.2, -2.4), abs=1e-6)
