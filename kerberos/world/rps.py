@@ -3,8 +3,10 @@
 Only the parts the seed's keeper used (5.1.8) are here: the ball (``RPSBall``), the keeper
 itself (``RPSSelf``), the field and the pan angle. Each data member has a TimeToLive
 (5.1.7); instead of counting it down every cycle it is computed from capture times, which
-is the same thing without a clock. The ball is merged with the seed's priority order:
-stereo > fisheye > (network, reserved) > prediction.
+is the same thing without a clock. The seed merged the ball by priority (stereo > fisheye >
+network > prediction: ``merge = "priority"``); by default every camera's fix goes into the
+ball's track at its own capture time (``"both"``), the network's ball only while the cameras
+have none.
 """
 
 from __future__ import annotations
