@@ -188,10 +188,6 @@ class RPS:
         if not msg.seen:
             self.counts["unseen"] += 1
         cause = (msg.cause_camera, msg.cause_seq, msg.cause_t_ns)
-        if used and self.ball.t_ns is not None and msg.t_ns < self.ball.t_ns:
-            # a late fix put in its place: the state (about the fix's capture time, which lockstep
-            # answers by) has the refitted track's ball then, not the newest fix's position
-            used = False
         return self._publish(msg.t_ns, now_ns, msg.source, msg.frame_seq, observed=used, cause=cause)
 
     def state(self, now_ns: int, obs_source: str = "none", obs_seq: int = 0) -> WorldState:

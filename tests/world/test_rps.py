@@ -197,10 +197,6 @@ def test_both_merge_puts_a_stereo_fix_reporting_after_a_later_fisheye_one_in_its
     both, ws = play("both")
     assert both.counts["late"] >= 10 and both.counts["stale"] <= 1  # the first: before the track's first
     assert ws.ball_track_points == 10 and ws.ball_vx_mps == pytest.approx(-4.0, abs=1e-3)
-    # the state a late fix causes is about its capture time, with the track's ball then (not the
-    # newer fisheye fix's position, 8 cm on)
-    assert ws.t_ns == T0 + 11 * 40 * MS and ws.ball_source == "prediction"
-    assert ws.ball_x_m == pytest.approx(-1.0 - 4.0 * 11 * 0.04, abs=1e-6)
     weighted, _ = play("weighted")
     assert weighted.counts["stale"] >= 10 and weighted.counts["late"] == 0
 
