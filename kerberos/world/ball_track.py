@@ -112,6 +112,11 @@ class TrackConfig:
         if self.min_points < 2 or self.n_points < max(3, self.min_points):
             raise ValueError(f"track: need n_points >= max(3, min_points) and min_points >= 2, "
                              f"got {self.n_points} and {self.min_points}")
+        for name in ("late_max_s", "kick_origin_min_speed_mps", "kick_origin_min_span_s"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"track.{name} must not be negative, got {getattr(self, name)}")
+        if self.kick_origin_m is not None and self.kick_origin_m < 0:
+            raise ValueError(f"track.kick_origin_m must not be negative, got {self.kick_origin_m}")
 
 
 class TrackModel(Protocol):

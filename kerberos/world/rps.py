@@ -57,6 +57,8 @@ class RPSConfig:
     def __post_init__(self) -> None:
         if self.merge not in MERGES:
             raise ValueError(f"rps.merge must be one of {MERGES}, got {self.merge!r}")
+        if self.dispute_s is not None and self.dispute_s < 0:
+            raise ValueError(f"rps.dispute_s must not be negative, got {self.dispute_s}")
         for name in ("ball_ttl_s", "odom_history_s", "self_ttl_s"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"rps.{name} must be positive, got {getattr(self, name)}")

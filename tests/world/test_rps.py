@@ -226,3 +226,12 @@ def test_a_fix_far_off_the_track_that_the_other_camera_contradicts_is_disputed_n
     ws = rps.on_ball(obs("stereo", ghost + 100 * MS, -2.2, -2.4, sigma=0.05), ghost + 102 * MS)
     assert rps.counts["disputed"] == 1 and rps.ball.track.resets == 1
     assert (ws.ball_x_m, ws.ball_y_m) == pytest.approx((-2.2, -2.4), abs=1e-6)
+
+
+def test_negative_new_track_and_merge_settings_are_refused():
+    from kerberos.world.ball_track import TrackConfig
+    for bad in ({"late_max_s": -0.01}, {"kick_origin_m": -0.2}, {"kick_origin_min_span_s": -1.0}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            TrackConfig(**bad)
+    with pytest.raises(ValueError, match="dispute_s"):
+        RPSConfig(dispute_s=-0.05)
