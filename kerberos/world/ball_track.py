@@ -252,6 +252,11 @@ class BallTrack:
     def last_t_ns(self) -> int | None:
         return self._last[0] if self._last else None
 
+    @property
+    def held(self) -> tuple[int, float, float, float] | None:
+        """The suspect point the gate holds back (t_ns, x_m, y_m, z_m), if any."""
+        return self._gate.pending
+
     def _t(self, t_ns: int) -> float:
         return (t_ns - self._t_base_ns) * 1e-9
 

@@ -46,6 +46,17 @@ class RPSConfig:
     # camera's newest fix, captured within this, lay on the track (a stereo pair matched on
     # something else than the ball, seen 0.7-1 m off it while the fisheye followed it); None: off
     dispute_s: float | None = 0.05
+    # a flying track makes the fisheye's floor fixes untrusted (a ball in the air projects wrongly
+    # on the floor); this many in a row that lie still within still_floor_m while the track moved
+    # still_floor_track_m between them are a ball on the floor the flying one cannot be (a shot
+    # over, the ball placed anew): the track restarts from them (0: never)
+    still_floor_fixes: int = 3
+    still_floor_m: float = 0.05
+    still_floor_track_m: float = 0.2
+    # a fix beyond the field's walls (the goals' backs at the ends) by more than this, or than
+    # three of its own errors, is something else (seen: the stereo matched on something 1.6 m
+    # beyond the side wall while the head looked back into the goal)
+    outside_margin_m: float = 0.3
     stereo_rel_sigma: float = 0.10  # stereo error ~10% of the distance (seed 4.3.6)
     fisheye_rel_sigma: float = 0.10  # fisheye radius error ~10% on the ground (seed 4.4.3)
     min_sigma_m: float = 0.02
@@ -57,6 +68,11 @@ class RPSConfig:
     def __post_init__(self) -> None:
         if self.merge not in MERGES:
             raise ValueError(f"rps.merge must be one of {MERGES}, got {self.merge!r}")
+        if self.still_floor_fixes < 0 or self.still_floor_fixes == 1:
+            raise ValueError(f"rps.still_floor_fixes must be 0 (off) or at least 2, got {self.still_floor_fixes}")
+        for name in ("still_floor_m", "still_floor_track_m", "outside_margin_m"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"rps.{name} must be positive, got {getattr(self, name)}")
         if self.dispute_s is not None and self.dispute_s < 0:
             raise ValueError(f"rps.dispute_s must not be negative, got {self.dispute_s}")
         for name in ("ball_ttl_s", "odom_history_s", "self_ttl_s"):
@@ -165,7 +181,8 @@ class RPS:
         self.me = RPSSelf(tuple(start_pose), cfg)
         self.pan_rad = robot.pan_home_rad
         self.counts = {"used": 0, "unseen": 0, "overridden": 0, "untrusted": 0, "stale": 0, "late": 0,
-                       "disputed": 0}
+                       "disputed": 0, "still_floor": 0, "outside": 0}
+        self._untrusted: list[tuple[int, tuple, float]] = []  # the fisheye's untrusted floor fixes in a row
         self._fixes: dict[str, tuple[int, float]] = {}  # per camera: its newest fix's (t_ns, residual_m)
         self.team_ball: tuple[int, float, float] | None = None  # (seen at t_ns, x_m, y_m), field
 
@@ -220,6 +237,9 @@ class RPS:
     def _merge(self, msg: BallObservation) -> bool:
         """Apply the priority rules; True when the observation became the ball."""
         xyz, sigma, ball = self._to_global(msg), self._sigma(msg), self.ball
+        if self._outside(xyz, sigma):
+            self.counts["outside"] += 1
+            return False
         if msg.source == "stereo":
             if ball.stereo_t_ns is None or msg.t_ns > ball.stereo_t_ns:
                 ball.stereo_t_ns, ball.stereo_sigma_m, ball.stereo_z_m = msg.t_ns, sigma, xyz[2]
@@ -234,8 +254,10 @@ class RPS:
                        and msg.t_ns - ball.stereo_t_ns < self.cfg.ball_ttl_s * _NS)
         on_floor = xyz[2] <= r + 1e-6
         if on_floor and ((predicted is not None and predicted[2] > airborne) or stereo_high):
-            self.counts["untrusted"] += 1
-            return False
+            if not self._still_on_floor(msg.t_ns, xyz, sigma, predicted):
+                self.counts["untrusted"] += 1
+                return False
+        self._untrusted.clear()
         hold_ns = int(self.cfg.stereo_hold_s * _NS)
         if self.cfg.merge != "both" and ball.stereo_t_ns is not None and msg.t_ns - ball.stereo_t_ns < hold_ns:
             if self.cfg.merge != "weighted" or predicted is None:
@@ -247,6 +269,34 @@ class RPS:
             xyz = (*fused, xyz[2])
             sigma = 1.0 / math.sqrt(ws + wf)
         return self._use(msg, xyz, sigma)
+
+    def _outside(self, xyz: tuple, sigma: float) -> bool:
+        """Beyond the walls around the field (the goals' backs at the ends) by more than the margin."""
+        f = self.field
+        margin = max(self.cfg.outside_margin_m, self.cfg.track.reset_sigmas * sigma)
+        return abs(xyz[1]) > f.half_width_m + margin or abs(xyz[0]) > f.half_length_m + f.goal_depth_m + margin
+
+    def _still_on_floor(self, t_ns: int, xyz: tuple, sigma: float, predicted: tuple | None) -> bool:
+        """Untrusted floor fixes that lie still while the flying track moves on are a ball on the
+        floor (``still_floor_fixes``): the track restarts from the earlier ones, True."""
+        cfg, run = self.cfg, self._untrusted
+        run.append((t_ns, xyz, sigma))
+        del run[:-max(cfg.still_floor_fixes, 1)]
+        if cfg.still_floor_fixes == 0 or len(run) < cfg.still_floor_fixes or predicted is None:
+            return False
+        mx, my = (sum(p[1][k] for p in run) / len(run) for k in (0, 1))
+        if max(math.hypot(p[1][0] - mx, p[1][1] - my) for p in run) > cfg.still_floor_m:
+            return False
+        first = self.ball.track.predict(run[0][0])
+        if first is None or math.dist(first[:2], predicted[:2]) < cfg.still_floor_track_m:
+            return False
+        self.ball.track.clear()
+        for t, p, s in run[:-1]:
+            self.ball.track.add(t, *p, sigma_m=s)
+        run.clear()
+        self.ball.stereo_z_m = self.field.ball_radius_m  # nor is the stereo's last sighting in the air the ball
+        self.counts["still_floor"] += 1
+        return True
 
     def _disputed(self, msg: BallObservation, xyz: tuple, sigma: float) -> bool:
         """This fix would restart the track at once, but the other camera's newest fix, captured
@@ -298,6 +348,10 @@ class RPS:
         if not valid and self._team_ball_fresh(now_ns):
             return self._publish_team_ball(t_ns, now_ns, obs_source, obs_seq, cause)
         if valid and observed:
+            source, xyz = ball.source, ball.xyz_m
+        elif valid and ball.track.held is not None and ball.track.held[0] == ball.t_ns:
+            # the newest sighting is held by the track's gate: the state keeps showing it, not
+            # the track it left (which would flip the ball between the two every state)
             source, xyz = ball.source, ball.xyz_m
         elif valid:
             source, xyz = "prediction", ball.track.predict(t_ns) or ball.xyz_m

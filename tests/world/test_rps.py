@@ -228,6 +228,82 @@ def test_a_fix_far_off_the_track_that_the_other_camera_contradicts_is_disputed_n
     assert (ws.ball_x_m, ws.ball_y_m) == pytest.approx((-2.2, -2.4), abs=1e-6)
 
 
+def _flying(rps, n=5, dt=0.04):
+    """A lob seen by the stereo camera, then lost by it: the track flies on towards the goal."""
+    for i in range(n):
+        t = i * dt
+        t_ns = T0 + round(t * 1e9)
+        rps.on_ball(obs("stereo", t_ns, -1.0 - 3 * t, 0.0, 0.11 + 4 * t - 4.905 * t * t), t_ns)
+
+
+def test_floor_fixes_lying_still_while_the_flying_track_moves_on_restart_it():
+    """The last shot's track flies on (predicted in the air, so the fisheye's floor fixes are not
+    trusted); the ball placed anew lies still in the fisheye's fixes, three in a row: the track
+    restarts from them, a ball at rest there."""
+    rps = make_rps()
+    _flying(rps)
+    for k, t in enumerate((200, 240)):
+        ws = rps.on_ball(obs("fisheye", T0 + t * MS, -2.3, 0.6 + 0.01 * k), T0 + t * MS)
+        assert ws.ball_source == "prediction" and ws.ball_z_m > 0.3
+    assert rps.counts["untrusted"] == 2
+    ws = rps.on_ball(obs("fisheye", T0 + 280 * MS, -2.31, 0.6), T0 + 280 * MS)
+    assert rps.counts["still_floor"] == 1 and rps.counts["untrusted"] == 2
+    assert ws.ball_source == "fisheye" and not ws.ball_moving and ws.ball_track_points == 3
+    assert (ws.ball_x_m, ws.ball_y_m, ws.ball_z_m) == pytest.approx((-2.31, 0.6, 0.11))
+    ws = rps.on_ball(obs("fisheye", T0 + 320 * MS, -2.3, 0.61), T0 + 320 * MS)  # trusted now
+    assert ws.ball_source == "fisheye" and rps.counts["untrusted"] == 2
+
+
+def test_floor_fixes_that_move_like_the_flying_ball_stay_untrusted():
+    """A ball in the air projects on the floor where the fisheye's floor fixes put it, and they
+    move with it: not a ball at rest, however many."""
+    rps = make_rps()
+    _flying(rps)
+    for k in range(5):
+        t = 200 + 40 * k
+        ws = rps.on_ball(obs("fisheye", T0 + t * MS, -1.8 - 0.12 * k, 0.0), T0 + t * MS)
+    assert rps.counts["untrusted"] == 5 and rps.counts["still_floor"] == 0
+    assert ws.ball_source == "prediction"
+    off = make_rps(still_floor_fixes=0)  # off: never
+    _flying(off)
+    for k in range(5):
+        off.on_ball(obs("fisheye", T0 + (200 + 40 * k) * MS, -2.3, 0.6), T0 + (200 + 40 * k) * MS)
+    assert off.counts["untrusted"] == 5 and off.counts["still_floor"] == 0
+
+
+def test_a_sighting_the_gate_holds_stays_the_ball_until_the_next_fix():
+    """A fix 20 cm off a still track is held by its gate (one alone may be an outlier); the
+    state for it shows it, and so does the state for the other camera's frame without a ball
+    that follows, rather than flipping back to the track it left."""
+    rps = make_rps()
+    for k in range(6):
+        rps.on_ball(obs("fisheye", T0 + k * 40 * MS, -2.0, 0.5, sigma=0.02), T0 + k * 40 * MS)
+    t = T0 + 240 * MS
+    ws = rps.on_ball(obs("fisheye", t, -2.0, 0.7, sigma=0.02), t)
+    assert rps.ball.track.held is not None and rps.ball.track.resets == 0
+    assert ws.ball_y_m == pytest.approx(0.7)
+    ws = rps.on_ball(unseen("stereo", t + 2 * MS), t + 22 * MS)
+    assert ws.ball_source == "fisheye" and ws.ball_y_m == pytest.approx(0.7)
+    ws = rps.on_ball(obs("fisheye", t + 40 * MS, -2.0, 0.5, sigma=0.02), t + 40 * MS)  # back on the track: an outlier
+    assert rps.ball.track.held is None and rps.ball.track.resets == 0
+    ws = rps.on_ball(unseen("stereo", t + 42 * MS), t + 62 * MS)
+    assert ws.ball_source == "prediction" and ws.ball_y_m == pytest.approx(0.5)
+
+
+def test_a_fix_beyond_the_walls_is_not_the_ball():
+    """The field is walled (the goals' backs at the ends): a fix beyond by more than the margin
+    (or three of its errors) is something else; one just inside the margin is the ball."""
+    rps = make_rps()
+    ws = rps.on_ball(obs("stereo", T0, -4.4, -4.1, sigma=0.2), T0)  # 1.6 m beyond the side wall
+    assert rps.counts["outside"] == 1 and not ws.ball_valid
+    ws = rps.on_ball(obs("fisheye", T0 + 20 * MS, -5.6, 0.0, sigma=0.05), T0 + 20 * MS)  # behind the goal's back
+    assert rps.counts["outside"] == 2 and not ws.ball_valid
+    ws = rps.on_ball(obs("stereo", T0 + 40 * MS, -2.0, 2.7, sigma=0.1), T0 + 40 * MS)  # 0.2 m out: its error
+    assert rps.counts["outside"] == 2 and ws.ball_valid and ws.ball_y_m == pytest.approx(2.7)
+    ws = rps.on_ball(obs("stereo", T0 + 80 * MS, -2.0, 3.2, sigma=0.2), T0 + 80 * MS)  # 0.7 m out, 3 sigma 0.6
+    assert rps.counts["outside"] == 3
+
+
 def test_negative_new_track_and_merge_settings_are_refused():
     from kerberos.world.ball_track import TrackConfig
     for bad in ({"late_max_s": -0.01}, {"kick_origin_m": -0.2}, {"kick_origin_min_span_s": -1.0}):
@@ -235,3 +311,7 @@ def test_negative_new_track_and_merge_settings_are_refused():
             TrackConfig(**bad)
     with pytest.raises(ValueError, match="dispute_s"):
         RPSConfig(dispute_s=-0.05)
+    for bad in ({"still_floor_fixes": 1}, {"still_floor_fixes": -3}, {"still_floor_m": 0.0},
+                {"still_floor_track_m": -0.2}, {"outside_margin_m": 0.0}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            RPSConfig(**bad)
