@@ -26,6 +26,7 @@ NO_CAUSE = ("none", 0, 0)  # (camera, seq, capture t_ns) of a state no frame cau
 _POS_LIMIT = 100.0  # WorldState position range
 _VEL_LIMIT = 50.0  # WorldState velocity range
 MERGES = ("priority", "weighted", "both")
+STATE_BALLS = ("fix", "track")
 
 
 @dataclass(frozen=True, slots=True)
@@ -53,6 +54,10 @@ class RPSConfig:
     still_floor_fixes: int = 3
     still_floor_m: float = 0.05
     still_floor_track_m: float = 0.2
+    # the ball a state shows for a fix: "fix" (the camera's fix as it came) or "track" (the
+    # track's ball at the fix's time, once the fix is in a ready track: two cameras that place a
+    # still ball 0.6 m apart then give one ball, not one each frame in turn)
+    state_ball: str = "track"
     # a fix beyond the field's walls (the goals' backs at the ends) by more than this, or than
     # three of its own errors, is something else (seen: the stereo matched on something 1.6 m
     # beyond the side wall while the head looked back into the goal)
@@ -66,6 +71,8 @@ class RPSConfig:
     track: TrackConfig = field(default_factory=TrackConfig)
 
     def __post_init__(self) -> None:
+        if self.state_ball not in STATE_BALLS:
+            raise ValueError(f"rps.state_ball must be one of {STATE_BALLS}, got {self.state_ball!r}")
         if self.merge not in MERGES:
             raise ValueError(f"rps.merge must be one of {MERGES}, got {self.merge!r}")
         if self.still_floor_fixes < 0 or self.still_floor_fixes == 1:
@@ -347,9 +354,12 @@ class RPS:
         ball, valid = self.ball, self.ball.valid(now_ns)
         if not valid and self._team_ball_fresh(now_ns):
             return self._publish_team_ball(t_ns, now_ns, obs_source, obs_seq, cause)
-        if valid and observed:
+        held = ball.track.held is not None and ball.track.held[0] == ball.t_ns
+        if valid and observed and self.cfg.state_ball == "track" and ball.track.ready and not held:
+            source, xyz = ball.source, ball.track.predict(t_ns)
+        elif valid and observed:
             source, xyz = ball.source, ball.xyz_m
-        elif valid and ball.track.held is not None and ball.track.held[0] == ball.t_ns:
+        elif valid and held:
             # the newest sighting is held by the track's gate: the state keeps showing it, not
             # the track it left (which would flip the ball between the two every state)
             source, xyz = ball.source, ball.xyz_m

@@ -67,7 +67,7 @@ def test_never_seen_ball_is_invalid():
 
 
 def test_fisheye_does_not_override_a_fresh_stereo_ball():
-    rps = make_rps(merge="priority")  # the seed's rule (5.1.7)
+    rps = make_rps(merge="priority", state_ball="fix")  # the seed's rule (5.1.7), fixes as they came
     rps.on_ball(obs("stereo", T0, -2.0, 1.0), T0 + 30 * MS)
     ws = rps.on_ball(obs("fisheye", T0 + 50 * MS, -2.5, 0.0), T0 + 55 * MS)
     assert ws.ball_source == "prediction" and ws.obs_source == "fisheye"
@@ -249,7 +249,7 @@ def test_floor_fixes_lying_still_while_the_flying_track_moves_on_restart_it():
     ws = rps.on_ball(obs("fisheye", T0 + 280 * MS, -2.31, 0.6), T0 + 280 * MS)
     assert rps.counts["still_floor"] == 1 and rps.counts["untrusted"] == 2
     assert ws.ball_source == "fisheye" and not ws.ball_moving and ws.ball_track_points == 3
-    assert (ws.ball_x_m, ws.ball_y_m, ws.ball_z_m) == pytest.approx((-2.31, 0.6, 0.11))
+    assert (ws.ball_x_m, ws.ball_y_m, ws.ball_z_m) == pytest.approx((-2.31, 0.6, 0.11), abs=0.01)
     ws = rps.on_ball(obs("fisheye", T0 + 320 * MS, -2.3, 0.61), T0 + 320 * MS)  # trusted now
     assert ws.ball_source == "fisheye" and rps.counts["untrusted"] == 2
 
@@ -290,6 +290,26 @@ def test_a_sighting_the_gate_holds_stays_the_ball_until_the_next_fix():
     assert ws.ball_source == "prediction" and ws.ball_y_m == pytest.approx(0.5)
 
 
+def test_a_still_ball_two_cameras_place_apart_is_one_ball_in_the_state():
+    """A ball 5 m out: the stereo places it 0.3 m to the side of the fisheye's fix, every frame,
+    both within the track's gate (their errors are 10 % of the distance). With ``state_ball =
+    "track"`` the states show the track's ball (between the two), steady; with ``"fix"`` they
+    jump between the two cameras' places each frame."""
+    def play(state_ball):
+        rps = make_rps(state_ball=state_ball)
+        ys = []
+        for k in range(14):
+            t = T0 + k * 40 * MS
+            ys.append(rps.on_ball(obs("fisheye", t, 0.8, -1.05), t + MS).ball_y_m)
+            ys.append(rps.on_ball(obs("stereo", t + 35 * MS, 0.85, -0.75), t + 36 * MS).ball_y_m)
+        return rps, ys[-8:]
+    rps, ys = play("track")
+    assert rps.ball.track.resets == 0 and rps.ball.track.held is None
+    assert max(ys) - min(ys) < 0.1 and -1.0 < sum(ys) / len(ys) < -0.8
+    _, ys = play("fix")
+    assert max(ys) - min(ys) == pytest.approx(0.3)
+
+
 def test_a_fix_beyond_the_walls_is_not_the_ball():
     """The field is walled (the goals' backs at the ends): a fix beyond by more than the margin
     (or three of its errors) is something else; one just inside the margin is the ball."""
@@ -312,6 +332,6 @@ def test_negative_new_track_and_merge_settings_are_refused():
     with pytest.raises(ValueError, match="dispute_s"):
         RPSConfig(dispute_s=-0.05)
     for bad in ({"still_floor_fixes": 1}, {"still_floor_fixes": -3}, {"still_floor_m": 0.0},
-                {"still_floor_track_m": -0.2}, {"outside_margin_m": 0.0}):
+                {"still_floor_track_m": -0.2}, {"outside_margin_m": 0.0}, {"state_ball": "raw"}):
         with pytest.raises(ValueError, match=next(iter(bad))):
             RPSConfig(**bad)
