@@ -26,6 +26,7 @@ predicates below, over a ``View`` of one world state.
 from __future__ import annotations
 
 import math
+import statistics
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Callable
@@ -77,7 +78,7 @@ class PlannerConfig:
     far_speed_mps: float = 1.5  # positioning speed for a far ball
     far_rule: str = "bisector"  # "bisector" of the goal's angle, or the seed's "behind_goal" point
     far_dead_band_m: float = 0.04  # a far target moves only when the new one is this far off
-    far_median_of: int = 5  # ... the new one being the trimmed mean of the last this many (one stray frame is none)
+    far_median_of: int = 5  # ... the new one being the median of the last this many (one stray frame is none)
     shot_horizon_s: float = 2.0  # a ball predicted to cross the goal within this is a shot
     shot_horizon_hysteresis_s: float = 0.4
     shot_mouth_margin_m: float = 0.4  # ... crossing at most this far outside the posts
@@ -256,16 +257,6 @@ PROJECT_SITUATIONS: tuple[Situation, ...] = (
 TABLES = {"seed": SEED_SITUATIONS, "project": PROJECT_SITUATIONS}
 
 
-def _trimmed_mean(values) -> float:
-    """The mean without the highest and the lowest (of three or more): one stray frame is
-    dropped as by a median, and two cameras' fixes coming in turn give their mean, where a
-    median of an odd count would jump between them with every frame."""
-    v = sorted(values)
-    if len(v) >= 3:
-        v = v[1:-1]
-    return sum(v) / len(v)
-
-
 @dataclass(frozen=True, slots=True)
 class _Target:
     x_m: float
@@ -420,7 +411,7 @@ class Planner:
     def _bisector(self, v: View) -> _Target:
         """The far rule's point of the base line, held inside a dead band (no dithering)."""
         self._far_recent.append(self._far_rule_y(v))
-        y = _trimmed_mean(self._far_recent)
+        y = statistics.median(self._far_recent)
         if self._far_y is None or abs(y - self._far_y) > self.cfg.far_dead_band_m:
             self._far_y = y
         return self._on_line(self._far_y, "position", speed=self.cfg.far_speed_mps)

@@ -190,8 +190,7 @@ class RPS:
         self.counts = {"used": 0, "unseen": 0, "overridden": 0, "untrusted": 0, "stale": 0, "late": 0,
                        "disputed": 0, "still_floor": 0, "outside": 0}
         self._untrusted: list[tuple[int, tuple, float]] = []  # the fisheye's untrusted floor fixes in a row
-        # per camera: its newest fix's (t_ns, residual_m off the ready track or None, field xyz)
-        self._fixes: dict[str, tuple[int, float | None, tuple]] = {}
+        self._fixes: dict[str, tuple[int, float]] = {}  # per camera: its newest fix's (t_ns, residual_m)
         self.team_ball: tuple[int, float, float] | None = None  # (seen at t_ns, x_m, y_m), field
 
     def on_team_ball(self, msg: TeamBall, now_ns: int) -> None:
@@ -309,24 +308,15 @@ class RPS:
     def _disputed(self, msg: BallObservation, xyz: tuple, sigma: float) -> bool:
         """This fix would restart the track at once, but the other camera's newest fix, captured
         within ``dispute_s`` of it, lay on the track: one of them sees something else, and the
-        track sides with the one it agrees with. A kick moves the ball in both cameras.
-
-        While the track is young (restarted, fewer than ``min_points``), a stereo fix that far
-        from the fisheye's beside it is disputed too: the fisheye sees the whole field at once
-        and matches nothing, the stereo pair can match its two images on something else (seen:
-        1.3 m off the ball, the two cameras restarting the track in turn every frame)."""
+        track sides with the one it agrees with. A kick moves the ball in both cameras."""
         track, tc = self.ball.track, self.cfg.track
-        if self.cfg.dispute_s is None:
+        if self.cfg.dispute_s is None or not track.ready:
             return False
-        other = self._fixes.get("fisheye" if msg.source == "stereo" else "stereo")
-        near = other is not None and abs(msg.t_ns - other[0]) <= self.cfg.dispute_s * _NS
-        gate = max(tc.reset_residual_m, tc.reset_sigmas * sigma)
-        if not track.ready:
-            self._fixes[msg.source] = (msg.t_ns, None, xyz)
-            return msg.source == "stereo" and near and math.dist(xyz[:2], other[2][:2]) > gate
         residual = track.residual_m(msg.t_ns, *xyz)
-        self._fixes[msg.source] = (msg.t_ns, residual, xyz)
-        return (residual > gate and near and other[1] is not None and other[1] <= tc.suspect_residual_m)
+        other = self._fixes.get("fisheye" if msg.source == "stereo" else "stereo")
+        self._fixes[msg.source] = (msg.t_ns, residual)
+        return (residual > max(tc.reset_residual_m, tc.reset_sigmas * sigma) and other is not None
+                and abs(msg.t_ns - other[0]) <= self.cfg.dispute_s * _NS and other[1] <= tc.suspect_residual_m)
 
     def _use(self, msg: BallObservation, xyz: tuple, sigma: float) -> bool:
         if self._disputed(msg, xyz, sigma):

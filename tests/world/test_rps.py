@@ -324,24 +324,6 @@ def test_a_fix_beyond_the_walls_is_not_the_ball():
     assert rps.counts["outside"] == 3
 
 
-def test_a_stereo_fix_far_from_the_fisheyes_beside_it_is_disputed_while_the_track_is_young():
-    """The ball placed anew: the fisheye's fix restarts the track; the stereo pair matches
-    something 1 m off, 35 ms later. While the track is young (no gate yet) that fix is not put
-    into it (counted ``disputed``); a fisheye fix is never disputed so."""
-    rps = make_rps()
-    ws = rps.on_ball(obs("fisheye", T0, -1.37, 0.94, sigma=0.03), T0 + MS)
-    assert not rps.ball.track.ready
-    ws = rps.on_ball(obs("stereo", T0 + 35 * MS, -1.9, 1.9, sigma=0.1), T0 + 36 * MS)
-    assert rps.counts["disputed"] == 1 and len(rps.ball.track) == 1
-    assert (ws.ball_x_m, ws.ball_y_m) == pytest.approx((-1.37, 0.94))
-    ws = rps.on_ball(obs("stereo", T0 + 60 * MS, -1.4, 0.96, sigma=0.1), T0 + 61 * MS)  # on the ball
-    assert rps.counts["disputed"] == 1 and len(rps.ball.track) == 2
-    young = make_rps()  # the other way round: the fisheye's fix is taken
-    young.on_ball(obs("stereo", T0, -1.9, 1.9, sigma=0.1), T0 + MS)
-    young.on_ball(obs("fisheye", T0 + 20 * MS, -1.37, 0.94, sigma=0.03), T0 + 21 * MS)
-    assert young.counts["disputed"] == 0
-
-
 def test_negative_new_track_and_merge_settings_are_refused():
     from kerberos.world.ball_track import TrackConfig
     for bad in ({"late_max_s": -0.01}, {"kick_origin_m": -0.2}, {"kick_origin_min_span_s": -1.0}):
