@@ -56,7 +56,7 @@ class RPSConfig:
     still_floor_track_m: float = 0.2
     # the ball a state shows for a fix: "fix" (the camera's fix as it came) or "track" (the
     # track's ball at the fix's time, once the fix is in a ready track: two cameras that place a
-    # still ball 0.6 m apart then give one ball, not one each frame in turn)
+    # still ball apart, within the track's gate, then give one ball, not one each frame in turn)
     state_ball: str = "track"
     # a fix beyond the field's walls (the goals' backs at the ends) by more than this, or than
     # three of its own errors, is something else (seen: the stereo matched on something 1.6 m
@@ -357,11 +357,9 @@ class RPS:
         held = ball.track.held is not None and ball.track.held[0] == ball.t_ns
         if valid and observed and self.cfg.state_ball == "track" and ball.track.ready and not held:
             source, xyz = ball.source, ball.track.predict(t_ns)
-        elif valid and observed:
-            source, xyz = ball.source, ball.xyz_m
-        elif valid and held:
-            # the newest sighting is held by the track's gate: the state keeps showing it, not
-            # the track it left (which would flip the ball between the two every state)
+        elif valid and (observed or held):
+            # a newest sighting the track's gate holds stays the ball in the states after it,
+            # not the track it left (which would flip the ball between the two every state)
             source, xyz = ball.source, ball.xyz_m
         elif valid:
             source, xyz = "prediction", ball.track.predict(t_ns) or ball.xyz_m
