@@ -36,6 +36,7 @@ from __future__ import annotations
 import asyncio
 import logging
 import os
+import threading
 from collections import deque
 from dataclasses import dataclass
 
@@ -137,16 +138,27 @@ class _Subscription:
         self.undeclare()
         if session is not self.session:
             self.session, self.heard = session, 0
+        self.zsub = self.declare_on(session)
+
+    def declare_on(self, session: zenoh.Session, on_peer=None):
+        """The zenoh subscriber on ``session`` (this one's, or a spare's while a join races:
+        ``on_peer(session)`` then hears of each sample of a peer); counted once it is this one's."""
 
         def on(sample, session=session) -> None:
             if self.session is session:
                 self.heard += 1
+            elif on_peer is not None and self.from_peers:
+                on_peer(session)
             self.on_sample(sample)
 
         if self.liveliness:
-            self.zsub = session.liveliness().declare_subscriber(self.key_expr, on, history=True)
-        else:
-            self.zsub = session.declare_subscriber(self.key_expr, on)
+            return session.liveliness().declare_subscriber(self.key_expr, on, history=True)
+        return session.declare_subscriber(self.key_expr, on)
+
+    def adopt(self, session: zenoh.Session, zsub) -> None:
+        """Take a spare's subscriber as this one's (the spare session won the join)."""
+        self.undeclare()
+        self.session, self.zsub, self.heard = session, zsub, 1 if self.from_peers else 0
 
     def detach(self):
         """The zenoh subscriber of the current session, left declared (for ``Bus.start_over``)."""
@@ -183,6 +195,30 @@ class _Token:
 
 REDECLARE_S = 0.3  # a session opened over UDP that has heard nothing declares its subscriptions again this often
 REDECLARE_TRIES = 6  # ... this many times; then it starts over (redeclaring does not cure every deaf session)
+RACE_POLL_S = 0.05  # a racing join looks this often whether a session has heard a peer
+RACE_MAX_S = 15.0  # ... and ends after this long with none heard (no robot up yet): the first session goes on alone
+
+
+class _Spare:
+    """A session opened beside the bus's own to race it to a peer (``BusConfig.join_race``),
+    with a subscriber for each of the bus's subscriptions; the first of them to hear a peer wins."""
+
+    __slots__ = ("session", "zsubs", "heard")
+
+    def __init__(self, session: zenoh.Session) -> None:
+        self.session, self.zsubs, self.heard = session, {}, False
+
+    def on_peer(self, session) -> None:  # zenoh thread
+        self.heard = True
+
+    def close(self) -> None:
+        for z in self.zsubs.values():
+            try:
+                z.undeclare()
+            except zenoh.ZError:
+                pass
+        self.zsubs.clear()
+        self.session.close()
 
 
 class Bus:
@@ -200,6 +236,9 @@ class Bus:
         self._tokens: list[_Token] = []
         self._pubs: dict[str, zenoh.Publisher] = {}
         self._retiring = None  # (session, its declarations) kept after a start over until the new one hears
+        self._spares: list[_Spare] = []  # sessions racing this one to the first peer (join_race)
+        self._closers: list[threading.Thread] = []  # closing sessions that lost the race, joined by close()
+        self.joined_by_spare = 0  # joins a spare session won (it became the bus's session)
         self._loop: asyncio.AbstractEventLoop | None = None
         self.counters = Counters()
 
@@ -216,6 +255,88 @@ class Bus:
         if os.environ.get("RUST_LOG"):  # zenoh's own log, to stderr, only when asked for
             zenoh.init_log_from_env_or("error")
         self._open_session()
+        if self.cfg.start_over_if_unheard and self.cfg.connect and self.cfg.join_race > 1:
+            self._race()
+
+    def _race(self) -> None:
+        """Open ``join_race - 1`` more sessions to race this one to the first peer.
+
+        Under loss a session's join is slow when its own handshakes keep losing packets (TCP's
+        SYN retransmitted after 1 s, then 3 s; four datagrams each way for UDP's), and sessions
+        lose them independently: the first of several to hear a peer becomes the bus's session
+        (its subscriptions were declared on each, delivering from the start; duplicates are
+        dropped by the views' sequence numbers) and the others are closed.
+        """
+        config = self.cfg.zenoh_config()
+        config.insert_json5("scouting/delay", "0")
+        for _ in range(self.cfg.join_race - 1):
+            try:
+                self._spares.append(_Spare(zenoh.open(config)))
+            except zenoh.ZError as exc:  # the first session opened with the same config: not expected
+                log.warning("a racing session did not open: %s", _bus_error_text(str(exc), self.cfg))
+                break
+        if self._spares:
+            self._loop.call_later(RACE_POLL_S, self._watch_race, self._session, self._loop.time())
+
+    def _watch_race(self, session, since: float) -> None:
+        if self._session is not session or not self._spares:
+            return  # closed, started over, or ended
+        if self._heard_from_peers() > 0:
+            self._end_race()
+            return
+        winner = next((sp for sp in self._spares if sp.heard), None)
+        if winner is not None:
+            self._adopt(winner)
+            return
+        if self._loop.time() - since >= RACE_MAX_S:
+            self._end_race()
+            return
+        self._loop.call_later(RACE_POLL_S, self._watch_race, session, since)
+
+    def _end_race(self, closing: tuple = ()) -> None:
+        """Close the racing sessions left (and ``closing``), off the loop: zenoh's close of a
+        session whose handshakes are under way took 0.5 s, and the coach's loop must not wait."""
+        spares, self._spares = self._spares, []
+        closers = [sp.close for sp in spares] + [s.close for s in closing]
+        if not closers:
+            return
+
+        def close_all() -> None:
+            for close in closers:
+                try:
+                    close()
+                except zenoh.ZError:
+                    pass
+
+        self._closers = [t for t in self._closers if t.is_alive()]
+        t = threading.Thread(target=close_all, name="bus-close-spares")
+        t.start()
+        self._closers.append(t)
+
+    def _adopt(self, winner: _Spare) -> None:
+        """The spare that heard a peer first becomes the bus's session; the others close."""
+        self._spares.remove(winner)
+        self.joined_by_spare += 1
+        old = self._session
+        if self._links is not None:
+            try:
+                self._links.undeclare()
+            except zenoh.ZError:
+                pass
+            self._links = None
+        for tok in self._tokens:
+            tok.undeclare()
+        self._pubs.clear()
+        self._session = winner.session
+        for sub in self._subs:
+            sub.adopt(winner.session, winner.zsubs.pop(sub))
+        for tok in self._tokens:
+            tok.declare(winner.session)
+        self._links_of = {}
+        if self.cfg.udp_companions:
+            self._links = winner.session.info.declare_link_events_listener(self._on_link_event, history=True)
+        log.info("a racing session heard a peer first: it is the bus's session now")
+        self._end_race(closing=(old,))
 
     def _open_session(self, again: bool = False) -> None:
         config = self.cfg.zenoh_config()
@@ -268,7 +389,7 @@ class Bus:
             return
         if not any(sub.from_peers for sub in self._subs):
             return  # nothing to wait for
-        if tries >= REDECLARE_TRIES:
+        if tries >= REDECLARE_TRIES and not self._spares:  # while a join races, the spares are the next try
             log.info("nothing heard over a transport opened over UDP in %.1f s: session started over",
                      tries * REDECLARE_S)
             self.start_over()
@@ -290,6 +411,7 @@ class Bus:
         if self._session is None:
             return
         self.start_overs += 1
+        self._end_race()
         self._retire()
         old = self._session
         held = [d for d in (decl.detach() for decl in (*self._subs, *self._tokens)) if d is not None]
@@ -340,6 +462,10 @@ class Bus:
 
     def close(self) -> None:
         """Undeclare everything and close the session (and one kept from a start over); safe twice."""
+        self._end_race()
+        for t in self._closers:
+            t.join()
+        self._closers.clear()
         self._retire()
         if self._session is None:
             return
@@ -400,6 +526,8 @@ class Bus:
     def _subscribe(self, key_expr: str, on_sample, liveliness: bool = False, from_peers: bool = False) -> _Subscription:
         sub = _Subscription(key_expr, on_sample, liveliness, from_peers)
         sub.declare(self.session)
+        for sp in self._spares:
+            sp.zsubs[sub] = sub.declare_on(sp.session, sp.on_peer)
         self._subs.append(sub)
         return sub
 
@@ -407,6 +535,10 @@ class Bus:
         if sub in self._subs:
             self._subs.remove(sub)
             sub.undeclare()
+            for sp in self._spares:
+                z = sp.zsubs.pop(sub, None)
+                if z is not None:
+                    z.undeclare()
 
     def _deliverer(self, t: keys.Topic, inbox: Inbox):
         def deliver(key: str, payload: bytes) -> None:

@@ -78,6 +78,10 @@ class BusConfig:
     open: bool = False  # serve without authentication (for generic zenoh tools): anyone may command
     udp_companions: bool = True  # every TCP endpoint gets a UDP side for best-effort traffic
     start_over_if_unheard: bool = False  # redeclare, then start over, a session opened over UDP that hears nothing (kerberos.io.bus)
+    # A side that may start over (the coach) opens this many sessions at once and keeps the first
+    # to hear a peer: under 30 % loss one session's join passed 5 s in 4 of 100 trials (its own
+    # handshakes losing packets again and again), and sessions lose theirs independently.
+    join_race: int = 3
     max_links: int = 4
     # A peer silent this long is gone. Short, so a blackout of seconds (wavelan "often drops
     # down to zero", 2.3.3) ends both sides' sessions while it lasts and the link is made anew
@@ -101,6 +105,8 @@ class BusConfig:
             raise ValueError(f"bus.mode must be peer, client or router, got {self.mode!r}")
         for ep in (*self.listen, *self.connect):
             check_endpoint(ep)
+        if not 1 <= self.join_race <= 4:
+            raise ValueError(f"bus.join_race must be 1 to 4 sessions, got {self.join_race}")
         if self.keep_alives_per_lease < 1:
             raise ValueError(f"bus.keep_alives_per_lease must be at least 1, got {self.keep_alives_per_lease}")
         if self.acl and not self.users_file:

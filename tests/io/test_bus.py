@@ -9,7 +9,7 @@ import pytest
 from kerberos.io import keys
 from kerberos.io.bus import Bus, BusConfig, Inbox
 from kerberos.io.bus import free_tcp_endpoint
-from kerberos.world.messages import PanCommand, PanState
+from kerberos.world.messages import CoachCommand, PanCommand, PanState
 from tests.support.messages import NO_CAUSE, drive, health
 from tests.support.messages import robot_view as view
 
@@ -129,6 +129,68 @@ async def test_a_coach_starting_over_keeps_hearing_on_its_old_session_until_the_
         a.publish("coach_view", view(seq=seq + 1))
         topic, _, msg = await asyncio.wait_for(views.get(), 5)
         assert msg.seq == seq + 1
+
+
+@pytest.mark.asyncio
+async def test_a_coach_joining_keeps_the_first_of_its_racing_sessions_to_hear_a_robot():
+    a_cfg, b_cfg = _pair()
+    b_cfg = dataclasses.replace(b_cfg, start_over_if_unheard=True, join_race=3)  # a coach's bus
+    async with Bus(a_cfg) as a, Bus(b_cfg) as b:
+        assert len(b._spares) == 2
+        first = b.session
+        views, back = Inbox(), Inbox()
+        b.subscribe("coach_view", views)  # what only a robot publishes: heard from a peer
+        a.subscribe("coach_cmd", back)
+        b.declare_alive("coordinator")
+        # the first session deaf (the robot never learns of its subscription): a spare must win
+        next(s for s in b._subs if s.from_peers).undeclare()
+        seq = 0
+        for _ in range(100):
+            seq += 1
+            a.publish("coach_view", view(seq=seq))
+            await asyncio.sleep(0.05)
+            if b.joined_by_spare:
+                break
+        assert b.joined_by_spare == 1 and not b._spares and b.session is not first
+        views.clear()
+        a.publish("coach_view", view(seq=seq + 1))  # heard on the winner's subscription
+        _, _, msg = await asyncio.wait_for(views.get(), 5)
+        assert msg.seq == seq + 1
+        for _ in range(100):  # and what the coach publishes goes out on the winner
+            b.publish("coach_cmd", CoachCommand(t_ns=1, session=42, seq=1, boot=3, command="stop", our_score=0, their_score=0),
+                      robot="t1")
+            await asyncio.sleep(0.05)
+            if len(back):
+                break
+        assert len(back)
+
+
+@pytest.mark.asyncio
+async def test_a_racing_join_won_by_the_first_session_closes_the_others():
+    a_cfg, b_cfg = _pair()
+    b_cfg = dataclasses.replace(b_cfg, start_over_if_unheard=True, join_race=2)
+    async with Bus(a_cfg) as a, Bus(b_cfg) as b:
+        first = b.session
+        views = Inbox()
+        b.subscribe("coach_view", views)
+        for sp in b._spares:  # the spares deaf: the first session must win
+            for z in sp.zsubs.values():
+                z.undeclare()
+            sp.zsubs.clear()
+        for seq in range(1, 101):
+            a.publish("coach_view", view(seq=seq))
+            await asyncio.sleep(0.05)
+            if not b._spares:
+                break
+        assert not b._spares and b.session is first and b.joined_by_spare == 0
+        assert len(views)
+
+
+def test_a_join_race_of_more_sessions_than_a_coach_needs_is_refused():
+    with pytest.raises(ValueError, match="bus.join_race"):
+        BusConfig(join_race=0)
+    with pytest.raises(ValueError, match="bus.join_race"):
+        BusConfig(join_race=9)
 
 
 @pytest.mark.asyncio
