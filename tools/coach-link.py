@@ -7,7 +7,8 @@ them while nftables drops ``--loss`` % of the packets into each. Two measurement
 
 - ``join``: coaches started one after another during the loss, ``--trials`` of them; each
   reports the time from opening its session (zenoh's 0.5 s scouting delay included) to its
-  first view, or ``inf`` after 15 s;
+  first view, or ``inf`` after 15 s (``/N``: started over N times; ``s``: a racing session
+  heard first); ``--separate K`` starts K coach processes together and counts the first;
 - ``stay``: one coach joins on a clean link, then ``--seconds`` of loss; the views' ages
   (one host clock) and how often a UDP link went down, on either side.
 
@@ -15,6 +16,8 @@ Needs root (namespaces, nftables); uses the fault tests' ``tests/support/netns.p
 
     sudo python tools/coach-link.py join --trials 120 --loss 30
     sudo python tools/coach-link.py join --trials 120 --coach '{"open_timeout_ms": 250}' --robot '{"open_timeout_ms": 250}'
+    sudo python tools/coach-link.py join --trials 120 --coach '{"join_race": 1}'   # one session per coach
+    sudo python tools/coach-link.py join --trials 70 --coach '{"join_race": 1}' --separate 3 --logs /tmp/slow
     sudo python tools/coach-link.py stay --seconds 60 --coach '{"keep_alives_per_lease": 4}' --robot '{"keep_alives_per_lease": 4}'
 """
 
@@ -24,6 +27,7 @@ import argparse
 import json
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -59,17 +63,25 @@ from kerberos.io.bus import Bus, BusConfig, Inbox
 
 async def main():
     t0 = time.monotonic()
+    logging.info("coach opens its session")
     cfg = BusConfig(robot="coach", connect=(sys.argv[1],), start_over_if_unheard=True, **json.loads(sys.argv[2]))
     stay_s = float(sys.argv[3])  # 0: report the first view (join); else every view's age for this long
+    after_s = float(sys.argv[4]) if len(sys.argv) > 4 else 0.0  # join: then the ages of this long's views
     async with Bus(cfg) as bus:
-        views, ages = Inbox(), []
+        views, ages, last_seq, joined = Inbox(), [], 0, None
         bus.subscribe("coach_view", views, robot=keys.ANY_ROBOT)
-        while time.monotonic() - t0 < (stay_s or 15.0):
-            if stay_s:
-                while len(views):
-                    ages.append((time.time_ns() - (await views.get())[2].t_ns) / 1e9)
-            elif len(views):
-                print(f"RESULT {time.monotonic() - t0:.3f} {bus.start_overs}", flush=True)
+        while time.monotonic() - t0 < (stay_s or 15.0 + after_s):
+            while len(views):
+                v = (await views.get())[2]
+                if v.seq > last_seq:  # as the coordinator: an older view than the one shown is dropped
+                    last_seq = v.seq
+                    if stay_s or joined is not None:
+                        ages.append((time.time_ns() - v.t_ns) / 1e9)
+                    joined = joined or time.monotonic() - t0
+            if not stay_s and joined is not None and time.monotonic() - t0 >= joined + after_s:
+                if after_s:  # the oldest view after joining
+                    print(f"AFTER {max(ages) if ages else 0:.3f}", flush=True)
+                print(f"RESULT {joined:.3f} {bus.start_overs}{'s' * bus.joined_by_spare}", flush=True)
                 return
             await asyncio.sleep(0.005)
         print(f"RESULT {json.dumps(ages) if stay_s else 'inf'} {bus.start_overs}", flush=True)
@@ -105,22 +117,37 @@ def _pct(xs: list[float], q: float) -> float:
 
 
 def join(h, ep: str, args) -> None:
-    times, overs = [], []
+    times, overs, olds = [], [], []
     for _ in range(args.trials):
         h.loss(args.loss)
-        res = subprocess.run(h.argv(h.coach, _env(["-c", COACH, ep, args.coach, "0"])),
-                             capture_output=True, text=True, timeout=60)
+        if args.separate:  # coach processes started together; the first of them to hear counts
+            ps = [subprocess.Popen(h.argv(h.coach, _env(["-c", COACH, ep, args.coach, "0", str(args.after)])), stdout=subprocess.PIPE,
+                                   stderr=subprocess.PIPE, text=True) for _ in range(args.separate)]
+            done = [(*p.communicate(timeout=60), p.returncode) for p in ps]
+            best = min(done, key=lambda d: float(_result(d[0])[0]))
+            res = subprocess.CompletedProcess([], best[2], best[0], best[1])
+        else:
+            res = subprocess.run(h.argv(h.coach, _env(["-c", COACH, ep, args.coach, "0", str(args.after)])),
+                                 capture_output=True, text=True, timeout=60)
         t, over = _result(res.stdout)
         times.append(float(t))
+        olds.append(next((float(ln.split()[1]) for ln in res.stdout.splitlines() if ln.startswith("AFTER ")), 0.0))
+        if args.logs and times[-1] > 3:  # the slow ones' link logs, to see where the time went
+            Path(args.logs).mkdir(parents=True, exist_ok=True)
+            (Path(args.logs) / f"join-{len(times):03d}.log").write_text(res.stderr)
         overs.append(over)
-        print(f"{times[-1]:.2f}/{over}", end=" ", flush=True)
+        print(f"{times[-1]:.2f}/{over}" + (f"/{olds[-1]:.2f}" if args.after else ""), end=" ", flush=True)
         h.loss(0)
-        time.sleep(0.5)  # the last coach's session is gone at the robot
+        time.sleep(args.gap)  # the last coach's session is gone at the robot, even if its close was lost
     print(f"\njoin, coach {args.coach} robot {args.robot}: {len(times)} trials at {args.loss} % loss: "
           f"p50 {_pct(times, 0.5):.2f} s, p90 {_pct(times, 0.9):.2f} s, max {max(times):.2f} s, "
           f"over 3 s {sum(t > 3 for t in times)}, over 5 s {sum(t > 5 for t in times)}; "
-          f"started over in {sum(o not in ('0', '?') for o in overs)}")
-    print(json.dumps({"join_s": times}))
+          f"started over in {sum(o.rstrip('s') not in ('0', '?') for o in overs)}, "
+          f"joined by a racing session in {sum(o.endswith('s') for o in overs)}")
+    if args.after:
+        print(f"oldest view in the {args.after:.0f} s after joining: p50 {_pct(olds, 0.5):.2f} s, "
+              f"p90 {_pct(olds, 0.9):.2f} s, max {max(olds):.2f} s, over 0.5 s in {sum(o > 0.5 for o in olds)}")
+    print(json.dumps({"join_s": times, "oldest_after_s": olds}))
 
 
 def stay(h, ep: str, args) -> tuple[int, tuple[float, float]]:
@@ -152,6 +179,13 @@ def main() -> int:
     ap.add_argument("--loss", type=int, default=30, help="percent of packets dropped into each namespace")
     ap.add_argument("--coach", default="{}", help="BusConfig fields of the coach, as JSON")
     ap.add_argument("--robot", default="{}", help="BusConfig fields of the robot, as JSON")
+    ap.add_argument("--after", type=float, default=0.0,
+                    help="join: the coach listens this long after its first view (loss on) and reports the oldest")
+    ap.add_argument("--gap", type=float, default=4.0,
+                    help="join: seconds of clean link between trials (longer than the 3 s lease: the last coach is gone)")
+    ap.add_argument("--separate", type=int, default=0,
+                    help="join: start this many coach processes at once per trial and count the first to hear")
+    ap.add_argument("--logs", help="join: write the coach's log of each trial over 3 s into this directory")
     args = ap.parse_args()
     from tests.support.netns import TwoHosts, unavailable
 
@@ -161,8 +195,9 @@ def main() -> int:
         return 2
     with TwoHosts() as h:
         ep = f"tcp/{h.robot_ip}:7447"
+        robot_log = tempfile.TemporaryFile("w+")  # not a pipe: nobody reads it while the trials run
         robot = subprocess.Popen(h.argv(h.robot, _env(["-c", ROBOT, ep, args.robot])), stdout=subprocess.PIPE,
-                                 stderr=subprocess.PIPE, text=True)
+                                 stderr=robot_log, text=True)
         try:
             robot.stdout.readline()
             if args.what == "join":
@@ -171,7 +206,12 @@ def main() -> int:
             rc, window = stay(h, ep, args)
         finally:
             robot.terminate()
-            _, err = robot.communicate()
+            robot.communicate()
+            robot_log.seek(0)
+            err = robot_log.read()
+            if args.logs:
+                Path(args.logs).mkdir(parents=True, exist_ok=True)
+                (Path(args.logs) / "robot.log").write_text(err)
         print(f"  UDP link down {_udp_downs(err, *window)} times at the robot")
     return rc
 

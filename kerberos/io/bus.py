@@ -197,6 +197,14 @@ REDECLARE_S = 0.3  # a session opened over UDP that has heard nothing declares i
 REDECLARE_TRIES = 6  # ... this many times; then it starts over (redeclaring does not cure every deaf session)
 RACE_POLL_S = 0.05  # a racing join looks this often whether a session has heard a peer
 RACE_MAX_S = 15.0  # ... and ends after this long with none heard (no robot up yet): the first session goes on alone
+RACE_PREFER_UDP_S = 3.0  # ... waiting this long after the first heard for one that hears over UDP
+
+
+def _has_best_effort_link(session: zenoh.Session) -> bool:
+    try:
+        return any(link.reliability == zenoh.Reliability.BEST_EFFORT for link in session.info.links())
+    except zenoh.ZError:
+        return False
 
 
 class _Spare:
@@ -278,20 +286,29 @@ class Bus:
         if self._spares:
             self._loop.call_later(RACE_POLL_S, self._watch_race, self._session, self._loop.time())
 
-    def _watch_race(self, session, since: float) -> None:
+    def _watch_race(self, session, since: float, heard_at: float | None = None) -> None:
+        """The winner: the first session to hear a peer over a best-effort (UDP) link, or, when
+        none has one ``RACE_PREFER_UDP_S`` after the first heard, the first that heard. A
+        transport opened over TCP alone carries the views behind TCP's retransmissions (up to
+        1 s old under 30 % loss) until its UDP side joins; meanwhile every session delivers."""
         if self._session is not session or not self._spares:
             return  # closed, started over, or ended
-        if self._heard_from_peers() > 0:
+        now = self._loop.time()
+        heard = ([None] if self._heard_from_peers() > 0 else []) + [sp for sp in self._spares if sp.heard]
+        if heard:
+            heard_at = now if heard_at is None else heard_at
+            lossy = [h for h in heard if _has_best_effort_link(session if h is None else h.session)]
+            if lossy or not self.cfg.udp_companions or now - heard_at >= RACE_PREFER_UDP_S:
+                winner = (lossy or heard)[0]
+                if winner is None:
+                    self._end_race()
+                else:
+                    self._adopt(winner)
+                return
+        elif now - since >= RACE_MAX_S:
             self._end_race()
             return
-        winner = next((sp for sp in self._spares if sp.heard), None)
-        if winner is not None:
-            self._adopt(winner)
-            return
-        if self._loop.time() - since >= RACE_MAX_S:
-            self._end_race()
-            return
-        self._loop.call_later(RACE_POLL_S, self._watch_race, session, since)
+        self._loop.call_later(RACE_POLL_S, self._watch_race, session, since, heard_at)
 
     def _end_race(self, closing: tuple = ()) -> None:
         """Close the racing sessions left (and ``closing``), off the loop: zenoh's close of a
