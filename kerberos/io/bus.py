@@ -269,11 +269,11 @@ class Bus:
     def _race(self) -> None:
         """Open ``join_race - 1`` more sessions to race this one to the first peer.
 
-        Under loss a session's join is slow when its own handshakes keep losing packets (TCP's
-        SYN retransmitted after 1 s, then 3 s; four datagrams each way for UDP's), and sessions
-        lose them independently: the first of several to hear a peer becomes the bus's session
-        (its subscriptions were declared on each, delivering from the start; duplicates are
-        dropped by the views' sequence numbers) and the others are closed.
+        Under loss a session's join is slow when its own handshakes keep losing packets (a UDP
+        one needs four datagrams through), and sessions lose theirs independently: measured
+        under 30 % loss, one session's first view came after 5 s for 8 of 130 coaches, the first
+        of three's for none (docs/network.md). Each session delivers from the start (duplicates
+        are dropped by the views' sequence numbers); ``_watch_race`` picks the one kept.
         """
         config = self.cfg.zenoh_config()
         config.insert_json5("scouting/delay", "0")
