@@ -349,9 +349,14 @@ class Bus:
             sub.adopt(winner.session, winner.zsubs.pop(sub))
         for tok in self._tokens:
             tok.declare(winner.session)
+        # the winner's links as they are, not replayed as events: a replay would take its TCP
+        # link for one joining a UDP-only transport and declare every subscription again,
+        # and a redeclared subscription misses what comes before the robot hears it again
         self._links_of = {}
+        for link in winner.session.info.links():
+            self._links_of.setdefault(link.zid, [0, 0])[0 if link.reliability == zenoh.Reliability.RELIABLE else 1] += 1
         if self.cfg.udp_companions:
-            self._links = winner.session.info.declare_link_events_listener(self._on_link_event, history=True)
+            self._links = winner.session.info.declare_link_events_listener(self._on_link_event, history=False)
         log.info("a racing session heard a peer first: it is the bus's session now")
         self._end_race(closing=(old,))
 

@@ -153,9 +153,16 @@ async def test_a_coach_joining_keeps_the_first_of_its_racing_sessions_to_hear_a_
                 break
         assert b.joined_by_spare == 1 and not b._spares and b.session is not first
         views.clear()
-        a.publish("coach_view", view(seq=seq + 1))  # heard on the winner's subscription
-        _, _, msg = await asyncio.wait_for(views.get(), 5)
-        assert msg.seq == seq + 1
+        adopted, got = seq, []
+        for _ in range(100):  # heard on the winner's subscription (best effort: one may be lost)
+            seq += 1
+            a.publish("coach_view", view(seq=seq))
+            await asyncio.sleep(0.05)
+            while len(views):
+                got.append((await views.get())[2].seq)
+            if got and max(got) > adopted:
+                break
+        assert got and max(got) > adopted
         for _ in range(100):  # and what the coach publishes goes out on the winner
             b.publish("coach_cmd", CoachCommand(t_ns=1, session=42, seq=1, boot=3, command="stop", our_score=0, their_score=0),
                       robot="t1")
