@@ -27,4 +27,7 @@ class RPSKeeper(Actor):
         if topic == "team_ball":
             self.core.on_team_ball(msg, now_ns)
             return []
-        return [Out("world_state", self.core.on_ball(msg, now_ns))]
+        state = self.core.on_ball(msg, now_ns)
+        # the fixes used and refused by reason (kerberos.world.rps), in its health
+        self.stats.extra.update({f"fixes_{k}": n for k, n in self.core.counts.items()})
+        return [Out("world_state", state)]

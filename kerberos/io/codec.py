@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import typing
 from functools import cache
 
@@ -92,9 +93,45 @@ def _schema(cls) -> tuple:
     rows = []
     for f in dataclasses.fields(cls):
         t = hints[f.name]
+        if typing.get_origin(t) is tuple:  # figures by name (``messages.named``)
+            rows.append((f.name, _as_named, _named_checker(cls.__name__, f.metadata)))
+            continue
         conv = {int: _as_int, float: _as_float, bool: _as_bool, str: _as_str, bytes: _as_bytes}[t]
         rows.append((f.name, conv, _checker(cls.__name__, t, f.metadata)))
     return tuple(rows)
+
+
+def _as_named(v) -> tuple:
+    return tuple((str(k), float(x)) for k, x in (v.items() if isinstance(v, dict) else v))
+
+
+_NAME_MAX = 32
+_NAME = re.compile(r"^[a-z0-9_]+$")
+
+
+def _named_checker(cls_name: str, meta):
+    lo, hi = meta["range"]
+    most = meta["max_entries"]
+
+    def check(name: str, v):
+        where = f"{cls_name}.{name}"
+        if not isinstance(v, (tuple, list)):
+            raise DecodeError(f"{where}: expected an array of [name, value] pairs, got {type(v).__name__}")
+        if len(v) > most:
+            raise DecodeError(f"{where}: more than {most} entries")
+        out = []
+        for item in v:
+            if not isinstance(item, (tuple, list)) or len(item) != 2:
+                raise DecodeError(f"{where}: an entry is not a [name, value] pair")
+            k, x = item
+            if not isinstance(k, str) or len(k) > _NAME_MAX or not _NAME.match(k):
+                raise DecodeError(f"{where}: {k!r} is not a lower_snake_case name of at most {_NAME_MAX}")
+            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or not lo <= x <= hi:
+                raise DecodeError(f"{where}.{k}: {x!r} is not a finite number within [{lo:g}, {hi:g}]")
+            out.append((k, float(x)))
+        return tuple(out)
+
+    return check
 
 
 def _checker(cls_name: str, t: type, meta):

@@ -225,7 +225,7 @@ class MatchPlay:
 
 def _collect(result: MatchResult, hall: Hall, traffic: Traffic) -> None:
     result.exposed.update(hall.exposed)
-    result.health = {k: dataclasses.asdict(v) for k, v in traffic.health.items()}
+    result.health = {k: {**dataclasses.asdict(v), "figures": dict(v.figures)} for k, v in traffic.health.items()}
     result.board_errors = {k: b.parser.counters.crc_errors for k, b in hall.boards.items()}
     result.command_latency = {k: {"p50": round(v.latency_p50_ms, 3), "p99": round(v.latency_p99_ms, 3),
                                   "n": v.latency_n}

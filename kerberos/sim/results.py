@@ -140,6 +140,13 @@ def format_table(s: dict) -> str:
     rows.append((f"frame-to-command latency ms p50/p99 (n={lat['n']})", f"{m(lat['p50'])} / {m(lat['p99'])}"))
     rows.append(("  measured", lat["measured"]))
     rows.append(("kicks fired / commands refused", f"{s['kicks_fired']} / {s['commands_refused']}"))
+    fixes = {k[6:]: int(v) for k, v in s["health"].get("rps", {}).get("figures", {}).items() if k.startswith("fixes_")}
+    if fixes:  # kerberos.world.rps: "late" fixes went into the track in their place
+        refused = ", ".join(f"{k} {n}" for k, n in sorted(fixes.items())
+                            if k not in ("used", "late", "unseen", "still_floor") and n)
+        rows.append(("RPS fixes used / refused",
+                     f"{fixes.get('used', 0)} ({fixes.get('late', 0)} late) / {refused or 'none'}; "
+                     f"no ball in {fixes.get('unseen', 0)}, track restarted on still floor fixes {fixes.get('still_floor', 0)}"))
     if s.get("pan_latency_ms") is not None:
         lost = s.get("robot_build", {}).get("pan_lost_steps", 0)
         rows.append(("pan latency ms as measured / steps lost", f"{s['pan_latency_ms']:.1f} / {lost}"))

@@ -278,7 +278,9 @@ class Supervisor:
             handled=s.handled, dropped_bad=c.dropped_bad, dropped_overflow=c.dropped_overflow,
             refused=s.refused, frames_torn=s.frames_torn, errors=s.errors, device_losses=self.device_losses,
             restarts=self.restarts, last_error=self.last_error, latency_n=lat.n,
-            latency_p50_ms=lat.percentile(50), latency_p99_ms=lat.percentile(99))
+            latency_p50_ms=lat.percentile(50), latency_p99_ms=lat.percentile(99),
+            figures=tuple(sorted((k, float(v)) for k, v in s.extra.items()
+                                 if isinstance(v, (int, float)) and not isinstance(v, bool))))
 
     def _publish_health(self) -> None:
         try:

@@ -34,6 +34,11 @@ def text(max_len: int = 64):
     return field(metadata={"max_len": max_len})
 
 
+def named(max_entries: int = 32):
+    """Figures by name, ``((name, value), ...)``: lower_snake_case names, finite values."""
+    return field(default=(), metadata={"max_entries": max_entries, "range": (-_BIG * 1e3, _BIG * 1e3)})
+
+
 def POS():  # noqa: N802 - reads like a unit
     return rng(-100.0, 100.0)
 
@@ -321,6 +326,9 @@ class ActorHealth:
     latency_n: int = COUNT()
     latency_p50_ms: float = rng(0.0, 1e6)
     latency_p99_ms: float = rng(0.0, 1e6)
+    # the actor's own counters and figures (the RPS keeper's fixes used and refused by reason,
+    # a locator's pan offset...): ActorStats.extra, sorted by name
+    figures: tuple[tuple[str, float], ...] = named()
 
 
 # --- the coach (seed 5.1.2: the coordinator beside the field) ----------------------------

@@ -24,6 +24,8 @@ def sample(cls):
             values[f.name] = sorted(choices)[0] if choices else "grabber_left"
         elif t is bytes:
             values[f.name] = b"\xff\xd8 a small jpeg \x00\x01"
+        elif typing.get_origin(t) is tuple:  # figures by name
+            values[f.name] = (("fixes_used", 3.0), ("pan_offset_deg", -1.5))
         else:
             lo, hi = f.metadata["range"]
             v = lo + (min(hi, lo + 10) - lo) * 0.5
@@ -92,3 +94,38 @@ def test_bytes_fields_are_checked_both_ways():
         codec.encode(m.Thumbnail(t_ns=1, camera="left", jpeg=b"\x00" * 50_000))
     with pytest.raises(codec.DecodeError, match="jpeg: expected bytes"):
         codec.decode(m.Thumbnail, msgpack.packb({"t_ns": 1, "camera": "left", "jpeg": "text"}))
+
+
+def _health(**kw):
+    return m.ActorHealth(**{**dataclasses.asdict(sample(m.ActorHealth)), **kw})
+
+
+def test_figures_by_name_round_trip_from_pairs_or_a_dict():
+    msg = _health(figures=(("fixes_outside", 2.0), ("fixes_used", 140.0)))
+    assert codec.decode(m.ActorHealth, codec.encode(msg)).figures == (("fixes_outside", 2.0), ("fixes_used", 140.0))
+    assert codec.decode(m.ActorHealth, codec.encode(_health(figures={"homing": 1}))).figures == (("homing", 1.0),)
+
+
+@pytest.mark.parametrize("figures, words", [
+    ("used=3", "expected an array"),
+    ([["used"]], "not a \\[name, value\\] pair"),
+    ([["Used", 1]], "lower_snake_case"),
+    ([["a/b", 1]], "lower_snake_case"),
+    ([["x" * 40, 1]], "lower_snake_case"),
+    ([["used", "3"]], "used: '3' is not a finite number"),
+    ([["used", True]], "is not a finite number"),
+    ([["used", float("inf")]], "is not a finite number"),
+    ([[f"n{i}", i] for i in range(40)], "more than 32 entries"),
+])
+def test_bad_figures_are_refused_with_the_field_named(figures, words):
+    raw = msgpack.unpackb(codec.encode(_health()))
+    raw["figures"] = figures
+    with pytest.raises(codec.DecodeError, match="ActorHealth.figures"):
+        codec.decode(m.ActorHealth, msgpack.packb(raw))
+    with pytest.raises(codec.DecodeError, match=words):
+        codec.decode(m.ActorHealth, msgpack.packb(raw))
+
+
+def test_a_figure_with_a_bad_name_is_refused_at_the_sender():
+    with pytest.raises(codec.EncodeError, match="figures"):
+        codec.encode(_health(figures=(("Fixes Used", 1.0),)))

@@ -2,6 +2,7 @@
 
 import asyncio
 import json
+import re
 import uuid
 
 import cv2
@@ -9,6 +10,7 @@ import pytest
 
 from kerberos import cli, config
 from kerberos.sim.match import run_match
+from kerberos.sim.results import format_table
 from kerberos.stack.registry import ACTOR_NAMES
 from kerberos.sim.shots import load_scenario
 
@@ -46,6 +48,10 @@ def test_short_match_with_one_process_per_actor_saves_and_localises():
     assert s["latency_ms"]["p50"] > 0
     assert set(s["health"]) == set(ACTOR_NAMES)  # every actor process reported its counters
     assert all(h["dropped_bad"] == 0 for h in s["health"].values())
+    fixes = s["health"]["rps"]["figures"]  # the RPS's own counters came across in its health
+    assert fixes["fixes_used"] > 10 and {"fixes_unseen", "fixes_outside", "fixes_late"} <= set(fixes)
+    row = re.search(r"RPS fixes used / refused\s+(\d+) \(\d+ late\) / ", format_table(s))
+    assert row and int(row.group(1)) == fixes["fixes_used"]
 
 
 @pytest.mark.xfail(strict=True, reason="the smooth head's pan prediction is off by up to a half-step between "
