@@ -79,8 +79,9 @@ class BusConfig:
     udp_companions: bool = True  # every TCP endpoint gets a UDP side for best-effort traffic
     start_over_if_unheard: bool = False  # redeclare, then start over, a session opened over UDP that hears nothing (kerberos.io.bus)
     # A side that may start over (the coach) opens this many sessions at once and keeps the first
-    # to hear a peer: under 30 % loss one session's join passed 5 s in 4 of 100 trials (its own
-    # handshakes losing packets again and again), and sessions lose theirs independently.
+    # to hear a peer (kerberos.io.bus): under 30 % loss one session's first view came after 5 s
+    # for 8 of 130 coaches (its handshakes losing packets again and again), the first of three's
+    # for none of 130 (docs/network.md).
     join_race: int = 3
     max_links: int = 4
     # A peer silent this long is gone. Short, so a blackout of seconds (wavelan "often drops

@@ -140,7 +140,8 @@ def format_table(s: dict) -> str:
     rows.append((f"frame-to-command latency ms p50/p99 (n={lat['n']})", f"{m(lat['p50'])} / {m(lat['p99'])}"))
     rows.append(("  measured", lat["measured"]))
     rows.append(("kicks fired / commands refused", f"{s['kicks_fired']} / {s['commands_refused']}"))
-    fixes = {k[6:]: int(v) for k, v in s["health"].get("rps", {}).get("figures", {}).items() if k.startswith("fixes_")}
+    fixes = {k.removeprefix("fixes_"): int(v) for k, v in s["health"].get("rps", {}).get("figures", {}).items()
+             if k.startswith("fixes_")}
     if fixes:  # kerberos.world.rps: "late" fixes went into the track in their place
         refused = ", ".join(f"{k} {n}" for k, n in sorted(fixes.items())
                             if k not in ("used", "late", "unseen", "still_floor") and n)
