@@ -16,6 +16,7 @@ class RPSKeeper(Actor):
         super().__init__(cfg)
         start = base_pose(cfg.field, cfg.planner)
         self.core = RPS(cfg.field, cfg.robot, cfg.rps, (start.x_m, start.y_m, start.theta_rad))
+        self._figure = {k: f"fixes_{k}" for k in self.core.counts}  # its health's names, made once
 
     async def on_message(self, topic, msg, now_ns):
         if topic == "odometry":
@@ -29,5 +30,6 @@ class RPSKeeper(Actor):
             return []
         state = self.core.on_ball(msg, now_ns)
         # the fixes used and refused by reason (kerberos.world.rps), in its health
-        self.stats.extra.update({f"fixes_{k}": n for k, n in self.core.counts.items()})
+        for k, n in self.core.counts.items():
+            self.stats.extra[self._figure[k]] = n
         return [Out("world_state", state)]

@@ -142,13 +142,13 @@ class _Subscription:
 
     def declare_on(self, session: zenoh.Session, on_peer=None):
         """The zenoh subscriber on ``session`` (this one's, or a spare's while a join races:
-        ``on_peer(session)`` then hears of each sample of a peer); counted once it is this one's."""
+        ``on_peer()`` then hears of each sample of a peer); counted once it is this one's."""
 
         def on(sample, session=session) -> None:
             if self.session is session:
                 self.heard += 1
             elif on_peer is not None and self.from_peers:
-                on_peer(session)
+                on_peer()
             self.on_sample(sample)
 
         if self.liveliness:
@@ -200,6 +200,16 @@ RACE_MAX_S = 15.0  # ... and ends after this long with none heard (no robot up y
 RACE_PREFER_UDP_S = 3.0  # ... waiting this long after the first heard for one that hears over UDP
 
 
+def _undeclare_quietly(decls) -> None:
+    """Undeclare each (None skipped): at shutdown or on a dead session zenoh may refuse."""
+    for d in decls:
+        if d is not None:
+            try:
+                d.undeclare()
+            except zenoh.ZError:
+                pass
+
+
 def _has_best_effort_link(session: zenoh.Session) -> bool:
     try:
         return any(link.reliability == zenoh.Reliability.BEST_EFFORT for link in session.info.links())
@@ -216,15 +226,11 @@ class _Spare:
     def __init__(self, session: zenoh.Session) -> None:
         self.session, self.zsubs, self.heard = session, {}, False
 
-    def on_peer(self, session) -> None:  # zenoh thread
+    def on_peer(self) -> None:  # zenoh thread
         self.heard = True
 
     def close(self) -> None:
-        for z in self.zsubs.values():
-            try:
-                z.undeclare()
-            except zenoh.ZError:
-                pass
+        _undeclare_quietly(self.zsubs.values())
         self.zsubs.clear()
         self.session.close()
 
@@ -335,12 +341,7 @@ class Bus:
         self._spares.remove(winner)
         self.joined_by_spare += 1
         old = self._session
-        if self._links is not None:
-            try:
-                self._links.undeclare()
-            except zenoh.ZError:
-                pass
-            self._links = None
+        self._drop_links()
         for tok in self._tokens:
             tok.undeclare()
         self._pubs.clear()
@@ -354,7 +355,7 @@ class Bus:
         # and a redeclared subscription misses what comes before the robot hears it again
         self._links_of = {}
         for link in winner.session.info.links():
-            self._links_of.setdefault(link.zid, [0, 0])[0 if link.reliability == zenoh.Reliability.RELIABLE else 1] += 1
+            self._count_link(link, 1)
         if self.cfg.udp_companions:
             self._links = winner.session.info.declare_link_events_listener(self._on_link_event, history=False)
         log.info("a racing session heard a peer first: it is the bus's session now")
@@ -378,9 +379,9 @@ class Bus:
         log.info("link %s: %s -> %s (%s)", "up" if up else "down", link.src, link.dst, link.reliability)
         reliable = link.reliability == zenoh.Reliability.RELIABLE
         first = link.zid not in self._links_of
-        counts = self._links_of.setdefault(link.zid, [0, 0])
+        counts = self._links_of.get(link.zid, [0, 0])
         lossy_only = counts[0] == 0 and counts[1] > 0  # the transport has had only best-effort links
-        counts[0 if reliable else 1] += 1 if up else -1
+        self._count_link(link, 1 if up else -1)
         if not up:
             return
         session = self._session
@@ -389,6 +390,16 @@ class Bus:
                 self._loop.call_soon_threadsafe(self._until_heard, session, self._heard_from_peers(), 0)
         elif lossy_only:  # what was declared while only UDP carried the transport may be lost
             self._loop.call_soon_threadsafe(self._redeclare, session)
+
+    def _count_link(self, link, step: int) -> None:
+        """Links up now per peer: [reliable, best effort]."""
+        counts = self._links_of.setdefault(link.zid, [0, 0])
+        counts[0 if link.reliability == zenoh.Reliability.RELIABLE else 1] += step
+
+    def _drop_links(self) -> None:
+        """Stop hearing the current session's link events (before it is replaced or closed)."""
+        _undeclare_quietly((self._links,))
+        self._links = None
 
     def _redeclare(self, session) -> None:
         if self._session is not session or session is None:
@@ -437,12 +448,7 @@ class Bus:
         self._retire()
         old = self._session
         held = [d for d in (decl.detach() for decl in (*self._subs, *self._tokens)) if d is not None]
-        if self._links is not None:  # its link events would be taken for the new session's
-            try:
-                self._links.undeclare()
-            except zenoh.ZError:
-                pass
-        self._links = None
+        self._drop_links()  # its link events would be taken for the new session's
         self._pubs.clear()
         self._open_session(again=True)
         self._retiring = (old, held)
@@ -464,20 +470,12 @@ class Bus:
             return
         old, held = self._retiring
         self._retiring = None
-        for z in held:
-            try:
-                z.undeclare()
-            except zenoh.ZError:
-                pass
+        _undeclare_quietly(held)
         old.close()
 
     def _close_session(self) -> None:
-        for decl in (*self._subs, *self._tokens, *((self._links,) if self._links is not None else ())):
-            try:
-                decl.undeclare()
-            except zenoh.ZError:
-                pass
-        self._links = None
+        _undeclare_quietly((*self._subs, *self._tokens))
+        self._drop_links()
         self._pubs.clear()
         self._session.close()
         self._session = None
