@@ -232,6 +232,7 @@ class BallTrack:
         self._last: tuple[int, float, float, float] | None = None  # newest point in the model
         self._window: deque[tuple[float, float, float, float, float]] = deque(maxlen=self.cfg.n_points)
         self._kick_from: tuple[int, tuple, tuple, float] | None = None  # where the old track was left
+        self._held_sigma_m = 0.0  # the error of the point the gate holds
 
     def __len__(self) -> int:
         return len(self._model)
@@ -272,35 +273,57 @@ class BallTrack:
             self.add_late(t_ns, x_m, y_m, z_m, sigma_m)
             return False
         if self.ready:
+            held = self._gate.pending
             verdict = self._gate.check(point, self._residual(point), sigma_m, self._suspect_gate())
             if verdict.action == RESET:
-                origin = self._leave_point()
-                self.clear()
-                self.resets += 1
-                for p in verdict.restart:
-                    self._append(*p, sigma_m)
-                self._kick_from = origin
-                if origin is not None:
-                    self._place_kick_origin()
+                self._restart(verdict.restart, sigma_m, held)
                 return True
             if verdict.action == HOLD:
+                self._held_sigma_m = sigma_m
                 return False
         self._append(*point, sigma_m)
         if self._kick_from is not None:
             self._place_kick_origin()
         return False
 
+    def _restart(self, points, sigma_m: float, held) -> None:
+        """A new track from ``points`` (the gate's restart: ``held``, the point the gate held
+        before, with its own error if among them, the others with ``sigma_m``), anchored where
+        the old one was left."""
+        origin = self._leave_point()
+        held_sigma = self._held_sigma_m
+        self.clear()
+        self.resets += 1
+        for p in points:
+            self._append(*p, held_sigma if p == held else sigma_m)
+        self._kick_from = origin
+        if origin is not None:
+            self._place_kick_origin()
+
     def add_late(self, t_ns: int, x_m: float, y_m: float, z_m: float, sigma_m: float = 0.0) -> bool:
         """Put a point older than the newest into the track in its time order; True if taken.
 
-        Only within ``late_max_s`` of the newest point and after the track's first, while no
-        suspect point is held, into a model that refits from its points (not the Kalman filter,
-        nor a young window after a bounce that predicts from the bounce); into a ready track only
-        within the suspect gate of its prediction at the point's time: a late point never resets
-        a track. The model is refitted from its own points with this one among them.
+        Only within ``late_max_s`` of the newest point and after the track's first, into a model
+        that refits from its points (not the Kalman filter, nor a young window after a bounce
+        that predicts from the bounce); into a ready track only within the suspect gate of its
+        prediction at the point's time. The model is refitted from its own points with this one
+        among them. While a suspect point is held, a late point captured between the track's
+        newest and the held one can only confirm it (``ResidualGate.check_earlier``: the two
+        reset the track); otherwise it is dropped.
         """
         n = len(self._model)
-        if (self._last is None or self._gate.pending is not None or isinstance(self._model, KalmanModel)
+        held = self._gate.pending
+        if held is not None:
+            if not (self.ready and self._last[0] < t_ns < held[0]
+                    and (held[0] - t_ns) * 1e-9 <= self.cfg.late_max_s):
+                return False
+            point = (t_ns, x_m, y_m, z_m)
+            verdict = self._gate.check_earlier(point, self._residual(point), sigma_m, self._suspect_gate())
+            if verdict.action != RESET:
+                return False
+            self._restart(verdict.restart, sigma_m, held)
+            return True
+        if (self._last is None or isinstance(self._model, KalmanModel)
                 or (self.ready and n < self.cfg.min_points) or (self._last[0] - t_ns) * 1e-9 > self.cfg.late_max_s):
             return False
         pts = list(self._window)[-n:]

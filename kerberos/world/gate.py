@@ -14,6 +14,11 @@ sliding fit would bend towards) only if both lie off the track to the same side,
 two independent outliers in a row, which scatter in all directions, do not. The reset gate
 widens to ``reset_sigmas`` times the point's own measurement error, the suspect gate to
 ``suspect_sigmas`` times it (a held point costs nothing but a frame if it was an outlier).
+
+Two cameras report at their own pace: a point captured before the held one may arrive after
+it (the stereo pair's fix, matched on the right camera's later frame). ``check_earlier`` lets
+it confirm the held point as the next point would: suspect too and to the same side, the two
+reset the track in their time order, a frame sooner than waiting for the next.
 """
 
 from __future__ import annotations
@@ -77,6 +82,23 @@ class ResidualGate:
             self._pending = (point, residual)
             return Verdict(HOLD, r)
         return Verdict(ACCEPT, r)
+
+    def check_earlier(self, point: Point, residual: Residual, sigma_m: float = 0.0,
+                      suspect_m: float | None = None) -> Verdict:
+        """The verdict on ``point``, captured before the held one (arriving after it).
+
+        ``RESET`` from (``point``, held) when it is suspect too and off to the held one's side;
+        otherwise ``HOLD``: nothing changes, the held point waits for the next (this one is not
+        the track's to take while a suspect point is held).
+        """
+        r = math.sqrt(residual[0] ** 2 + residual[1] ** 2 + residual[2] ** 2)
+        if self._pending is None or not point[0] < self._pending[0][0]:
+            raise ValueError("check_earlier needs a held point captured after this one")
+        suspect = self.suspect_residual_m if suspect_m is None else min(suspect_m, self.reset_residual_m)
+        if r > max(suspect, self.suspect_sigmas * sigma_m) and self._same_side(residual, self._pending[1]):
+            held, self._pending = self._pending[0], None
+            return Verdict(RESET, r, (point, held))
+        return Verdict(HOLD, r)
 
     def _same_side(self, a: Residual, b: Residual) -> bool:
         dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]

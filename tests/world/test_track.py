@@ -211,6 +211,31 @@ def test_a_ball_kicked_from_rest_resets_the_track_by_its_third_frame():
     assert moved == [False, False, True]
 
 
+def test_a_late_fix_from_before_a_held_one_confirms_the_kick_a_frame_sooner():
+    """The stereo pair reports after a fisheye frame captured after it: a ball kicked from rest
+    whose first moved fix (the fisheye's) is held is confirmed by the stereo's, which arrives
+    next but was captured between the rest and the held fix, as the next frame would."""
+    track = BallTrack()
+    now, _ = _shot(track, 10, speed=0.0, noise=0.0)
+    assert not track.add(now + 40_000_000, -0.5 - 0.2, 1.0, 0.11, sigma_m=0.03)  # held
+    assert track.held is not None and not track.is_moving()
+    assert track.add_late(now + 20_000_000, -0.5 - 0.11, 1.0, 0.11, sigma_m=0.05)  # confirms: reset
+    assert track.resets == 1 and track.held is None and track.is_moving()
+    assert track.velocity()[0] == pytest.approx(-5.0, abs=0.5)
+    assert track.last_t_ns == now + 40_000_000
+
+
+@pytest.mark.parametrize("late", [(-0.5 - 0.01, 1.0), (-0.5 + 0.15, 1.0)], ids=["on the rest point", "other side"])
+def test_a_late_fix_that_does_not_confirm_the_held_one_changes_nothing(late):
+    track = BallTrack()
+    now, _ = _shot(track, 10, speed=0.0, noise=0.0)
+    assert not track.add(now + 40_000_000, -0.5 - 0.2, 1.0, 0.11, sigma_m=0.03)
+    assert not track.add_late(now + 20_000_000, *late, 0.11, sigma_m=0.03)
+    assert track.resets == 0 and track.held is not None and len(track) == 10
+    assert not track.add_late(now - 20_000_000, -0.5 - 0.1, 1.0, 0.11)  # older than the track's newest
+    assert track.resets == 0 and track.held is not None
+
+
 def test_older_points_are_ignored():
     track = BallTrack()
     now, _ = _shot(track, 5)
