@@ -124,6 +124,10 @@ class PanController(_BoardActor):
     The seed's stepper "sometimes returned the wrong angle" (7.1): a reported position the
     head cannot have reached since the last report is a miscount; the head is re-homed and
     the pan state says ``homing`` until it is back, so no frame is located with a wrong pan.
+    Steps lost without a jump the board would show are seen by the cameras instead
+    (``kerberos.world.pan_check``); a command carries them (``count_offset_rad``) and the board
+    is asked for the target plus them, so that the head points where the planner wants; a
+    command about a frame from before the last homing run carries an offset the run undid.
 
     The board's command-to-motion latency is measured from its replies (``LatencyMeter``: each
     status names the request whose target it took up, and when) and goes out in every pan
@@ -142,6 +146,7 @@ class PanController(_BoardActor):
         self.glitches = PanGlitchDetector(r.pan_max_speed_radps / r.pan_rad_per_step(),
                                           r.pan_accel_radps2 / r.pan_rad_per_step())
         self.latency = LatencyMeter()
+        self._homed_ns = 0  # when the last homing run ended (stack time)
 
     async def start(self, ctx) -> None:
         await super().start(ctx)
@@ -149,7 +154,8 @@ class PanController(_BoardActor):
 
     async def on_message(self, topic, msg, now_ns):
         r = self.cfg.robot
-        steps = r.pan_steps(msg.target_rad)
+        offset = msg.count_offset_rad if msg.cause_t_ns >= self._homed_ns else 0.0
+        steps = r.pan_steps(msg.target_rad + offset)
         host_s = 0.0
         if self.glitches.homing:
             status = await self._ask(self.board.status)
@@ -164,12 +170,15 @@ class PanController(_BoardActor):
             return []
         self.latency.report(status.target_seq, status.target_taken_us)
         self.stats.extra["latency_ms"] = round(self.latency.latency_s * 1e3, 3)
+        was_homing = self.glitches.homing
         if self.glitches.check(status.position_steps, status.speed_sps, status.homing, status.board_time_us):
             self.stats.extra["pan_glitches"] = self.stats.extra.get("pan_glitches", 0) + 1
             self.stats.errors += 1
             _rlog.warning(f"glitch:{self.name}", "%s: the stepper reported an impossible jump to %d steps; re-homing",
                           self.name, status.position_steps)
             status = await self._ask(self.board.home) or status
+        elif was_homing and not self.glitches.homing:
+            self._homed_ns = now_ns
         return [Out("pan_state", PanState(
             t_ns=now_ns, angle_rad=r.pan_angle(status.position_steps),
             rate_radps=status.speed_sps * r.pan_rad_per_step(), target_rad=r.pan_angle(status.target_steps),

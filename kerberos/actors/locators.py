@@ -78,7 +78,8 @@ class StereoLocator(Actor):
             return []
         self.lost.stereo(obs, off)
         self.stats.extra["pan_offset_deg"] = round(math.degrees(self.lost.offset_rad), 2)
-        return [Out("ball_stereo", _caused_by(obs, newest))]
+        # the offset goes on with the fix, so that the head is aimed by it (the planner's pan command)
+        return [Out("ball_stereo", _caused_by(dataclasses.replace(obs, pan_offset_rad=self.lost.offset_rad), newest))]
 
     def close(self) -> None:
         if self.reader is not None:

@@ -143,6 +143,9 @@ class BallObservation:
     cause_t_ns: int = rng(0, _T_MAX, default=0)
     # why a frame gave no fix ("" when seen): for the statistics of misses
     miss: str = choice(*MISS_REASONS, default="")
+    # stereo: how far the pan board's count is off the head (steps the stepper lost, seen by
+    # the two cameras: kerberos.world.pan_check), as the locator knows it after this frame
+    pan_offset_rad: float = rng(-10.0, 10.0, default=0.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -210,7 +213,7 @@ class WorldState:
     self_y_m: float = POS()
     self_theta_rad: float = ANGLE()
     self_v_mps: float = VEL()
-    pan_rad: float = ANGLE()
+    pan_rad: float = ANGLE()  # the head's angle: the board's count less pan_offset_rad
     cause_camera: str = CAUSE_CAMERA()  # the newest frame behind the observation this state is for
     cause_seq: int = SEQ()
     cause_t_ns: int = TIME()
@@ -228,6 +231,7 @@ class WorldState:
     ball_cov_z_vz_m2ps: float = COV()
     ball_track_age_s: float = rng(0.0, 1e6, default=0.0)
     ball_track_points: int = rng(0, 1_000_000, default=0)
+    pan_offset_rad: float = rng(-10.0, 10.0, default=0.0)  # the pan board's count less the head's angle
 
 
 # --- decisions and commands -------------------------------------------------------------
@@ -277,6 +281,9 @@ class PanCommand:
     cause_camera: str = CAUSE_CAMERA()
     cause_seq: int = SEQ()
     cause_t_ns: int = TIME()
+    # the board's count less the head's angle, as the cameras see it: the controller asks the
+    # board for target_rad plus this, so that the head, not the count, points at the target
+    count_offset_rad: float = rng(-10.0, 10.0, default=0.0)
 
 
 @dataclass(frozen=True, slots=True)

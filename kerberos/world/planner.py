@@ -320,7 +320,7 @@ class Planner:
             decision=decision,
             drive=DriveCommand(t_ns=now_ns, target_x_m=target.x_m, target_y_m=target.y_m,
                                target_theta_rad=HEADING_RAD, mode=target.mode, max_speed_mps=speed, **cause),
-            pan=PanCommand(t_ns=now_ns, target_rad=pan, **cause),
+            pan=PanCommand(t_ns=now_ns, target_rad=pan, count_offset_rad=state.pan_offset_rad, **cause),
             kick=None if kick == "none" else KickCommand(t_ns=now_ns, kicker=kick, duration_ms=duration, **cause))
 
     def _rule(self) -> Callable[[Planner, View], _Target]:

@@ -187,6 +187,7 @@ class RPS:
         self.ball = RPSBall(cfg.ball_ttl_s, BallTrack(cfg.track, field.ball_radius_m))
         self.me = RPSSelf(tuple(start_pose), cfg)
         self.pan_rad = robot.pan_home_rad
+        self.pan_offset_rad = 0.0  # the pan board's count less the head's angle, by the stereo locator
         self.counts = {"used": 0, "unseen": 0, "overridden": 0, "untrusted": 0, "stale": 0, "late": 0,
                        "disputed": 0, "still_floor": 0, "outside": 0}
         self._untrusted: list[tuple[int, tuple, float]] = []  # the fisheye's untrusted floor fixes in a row
@@ -210,6 +211,8 @@ class RPS:
     def on_ball(self, msg: BallObservation, now_ns: int) -> WorldState:
         """Merge one locator's observation and return the state published for it."""
         self._self_update(now_ns)
+        if msg.source == "stereo":
+            self.pan_offset_rad = msg.pan_offset_rad
         used = msg.seen and self._merge(msg)
         if not msg.seen:
             self.counts["unseen"] += 1
@@ -346,7 +349,8 @@ class RPS:
             ball_vx_mps=0.0, ball_vy_mps=0.0, ball_vz_mps=0.0, ball_moving=False,
             ball_ttl_s=_clamp(self.cfg.team_ball_ttl_s - age, 100.0), ball_age_s=min(age, 1e6),
             self_x_m=_clamp(x, _POS_LIMIT), self_y_m=_clamp(y, _POS_LIMIT), self_theta_rad=th,
-            self_v_mps=_clamp(self.me.v_mps, _VEL_LIMIT), pan_rad=float(self.pan_rad),
+            self_v_mps=_clamp(self.me.v_mps, _VEL_LIMIT), pan_rad=float(self.pan_rad - self.pan_offset_rad),
+            pan_offset_rad=self.pan_offset_rad,
             cause_camera=cause[0], cause_seq=cause[1], cause_t_ns=cause[2])
 
     def _publish(self, t_ns: int, now_ns: int, obs_source: str, obs_seq: int,
@@ -378,7 +382,8 @@ class RPS:
             ball_moving=valid and ball.track.is_moving(),
             ball_ttl_s=_clamp(ball.ttl_s(now_ns), 100.0), ball_age_s=min(ball.age_s(now_ns), 1e6),
             self_x_m=_clamp(x, _POS_LIMIT), self_y_m=_clamp(y, _POS_LIMIT), self_theta_rad=th,
-            self_v_mps=_clamp(self.me.v_mps, _VEL_LIMIT), pan_rad=float(self.pan_rad),
+            self_v_mps=_clamp(self.me.v_mps, _VEL_LIMIT), pan_rad=float(self.pan_rad - self.pan_offset_rad),
+            pan_offset_rad=self.pan_offset_rad,
             cause_camera=cause[0], cause_seq=cause[1], cause_t_ns=cause[2], **unc)
 
 

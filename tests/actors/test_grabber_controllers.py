@@ -179,6 +179,45 @@ async def test_a_stepper_that_loses_count_is_noticed_and_the_head_re_homed():
 
 
 @pytest.mark.asyncio
+async def test_the_head_is_aimed_past_the_steps_the_cameras_saw_it_lose_until_it_is_re_homed():
+    """Steps lost without a jump are seen by the cameras (``kerberos.world.pan_check``); the
+    command carries them and the board is asked for the target plus them. A homing run undoes
+    them: a command about a frame from before the run ended carries an offset no longer true."""
+    keeper = SimKeeper(t0_ns=0)
+    actor, board = await _controller(PanController, PanBoard, keeper, "pan_port")
+    r = actor.cfg.robot
+    target, lost = r.pan_home_rad + 0.3, -0.2
+    t = 0
+
+    async def command(cause_t_ns=None):
+        nonlocal t
+        t += 20_000_000
+        keeper.step(t)
+        cause = {**NO_CAUSE, "cause_t_ns": t if cause_t_ns is None else cause_t_ns}
+        cmd = PanCommand(t_ns=t, target_rad=target, count_offset_rad=lost, **cause)
+        return (await actor.on_message("cmd_pan", cmd, t))[0].msg
+
+    try:
+        state = await command()
+        assert state.commanded_rad == pytest.approx(target + lost, abs=r.pan_rad_per_step())
+        board.miscount_rate = 1.0  # the board loses count at the next command: re-homed
+        state = await command()
+        board.miscount_rate = 0.0
+        assert state.homing
+        while state.homing:
+            state = await command()
+        homed = t
+        state = await command(cause_t_ns=homed - 40_000_000)  # seen before the run ended: its offset is gone
+        assert state.commanded_rad == pytest.approx(target, abs=r.pan_rad_per_step())
+        state = await command(cause_t_ns=homed + 20_000_000)  # seen after: the cameras' offset again
+        assert state.commanded_rad == pytest.approx(target + lost, abs=r.pan_rad_per_step())
+    finally:
+        await actor.stop()
+        await actor.board.close()
+        board.close()
+
+
+@pytest.mark.asyncio
 async def test_a_board_that_stops_answering_is_a_lost_device():
     keeper = SimKeeper(pose=(-4.15, 0.0, math.pi / 2), t0_ns=0)
     actor, board = await _controller(DriveController, WheelBoard, keeper, "wheel_port")

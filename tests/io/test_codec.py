@@ -48,8 +48,8 @@ def test_numpy_scalars_are_packed_as_python_numbers():
 
 
 def test_unknown_keys_are_ignored():
-    raw = msgpack.packb({"t_ns": 3, "target_rad": 0.1, "future_field": [1, 2], **CAUSE})
-    assert codec.decode(m.PanCommand, raw) == m.PanCommand(t_ns=3, target_rad=0.1, **CAUSE)
+    raw = msgpack.packb({"t_ns": 3, "target_rad": 0.1, "count_offset_rad": -0.2, "future_field": [1, 2], **CAUSE})
+    assert codec.decode(m.PanCommand, raw) == m.PanCommand(t_ns=3, target_rad=0.1, count_offset_rad=-0.2, **CAUSE)
 
 
 @pytest.mark.parametrize("msg, words", [

@@ -1,5 +1,6 @@
 """The project's decisions: each situation of the table and its transitions on hand-built world states."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -322,3 +323,12 @@ def test_the_seed_behaviour_keeps_its_own_table_and_rules():
     out = p.decide(ws(ball=ball, v=v), T0)
     assert out.decision.situation == "close"
     assert isinstance(p.line, BaseLine) and p.line.curve_depth_m == 0.0
+
+
+def test_the_pan_command_carries_the_steps_the_head_lost():
+    """The state's pan offset (the board's count less the head's angle) goes with the pan
+    command, so that the controller aims the head, not the count, at the ball."""
+    state = dataclasses.replace(ws(ball=(-2.0, 0.3)), pan_offset_rad=0.15)
+    out = planner().decide(state, T0 + 20 * MS)
+    assert out.pan.count_offset_rad == 0.15
+    assert planner().decide(ws(ball=(-2.0, 0.3)), T0 + 20 * MS).pan.target_rad == out.pan.target_rad

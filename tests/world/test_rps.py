@@ -1,5 +1,6 @@
 """The RPS (seed 5.1): TimeToLive, merge priority, local->global with the pose at capture time."""
 
+import dataclasses
 import math
 
 import pytest
@@ -153,6 +154,20 @@ def test_heading_interpolates_across_the_wrap():
     assert rps.me.pose_at(T0 + 25 * MS)[2] == pytest.approx(math.pi - 0.05)
 
 
+def test_world_state_carries_the_steps_the_pan_lost_and_the_heads_own_angle():
+    """The stereo locator's estimate of the steps the stepper lost (``pan_check``) goes on with
+    its fixes; the state's pan is the head's angle, the board's count less that."""
+    rps = make_rps()
+    rps.on_pan(PanState(t_ns=T0, angle_rad=-1.2, rate_radps=0.0, target_rad=-1.2, commanded_rad=-1.2, moving=False, homing=False))
+    lost = dataclasses.replace(obs("stereo", T0, -1.4, 0.7), pan_offset_rad=-0.2)
+    ws = rps.on_ball(lost, T0 + 5 * MS)
+    assert ws.pan_offset_rad == -0.2 and ws.pan_rad == pytest.approx(-1.0)
+    ws = rps.on_ball(obs("fisheye", T0 + 20 * MS, -1.4, 0.7), T0 + 25 * MS)  # the fisheye says nothing of it
+    assert ws.pan_offset_rad == -0.2
+    ws = rps.on_ball(unseen("stereo", T0 + 40 * MS), T0 + 45 * MS)  # after a homing run: none
+    assert ws.pan_offset_rad == 0.0 and ws.pan_rad == -1.2
+
+
 def test_world_state_carries_track_self_and_pan():
     rps = make_rps()
     rps.on_pan(PanState(t_ns=T0, angle_rad=-1.2, rate_radps=0.0, target_rad=-1.2, commanded_rad=-1.2, moving=False, homing=False))
@@ -164,6 +179,7 @@ def test_world_state_carries_track_self_and_pan():
     assert (ws.ball_vx_mps, ws.ball_vy_mps, ws.ball_vz_mps) == pytest.approx((-2.0, 1.0, 0.0))
     assert (ws.self_x_m, ws.self_y_m, ws.self_theta_rad) == pytest.approx(HOME)
     assert ws.pan_rad == -1.2
+    assert ws.pan_offset_rad == 0.0
     later = rps.state(T0 + 265 * MS)
     assert later.ball_source == "prediction" and later.t_ns == T0 + 265 * MS
     # carried on from the newest point (0.165 s), rolling friction slowing it a little
