@@ -86,6 +86,12 @@ class TrackConfig:
     # ... the suspect gate to this many: the stereo's sigma_m is its disparity quantisation, 13 cm
     # at 3 m, and at 3 sigma a ball kicked from rest went unnoticed for four frames
     suspect_sigmas: float = 1.0
+    # a moving ball's suspect gate is this many of the track's own prediction error where the
+    # point was taken (its fit's scatter: a fast or noisy track widens it), within
+    # [suspect_floor_m, suspect_residual_m]: a deflection bends a well-followed track by less
+    # than 0.15 m a frame, and the sliding fit bends with it (seed 5.2.4); None: suspect_residual_m
+    suspect_track_sigmas: float | None = 2.5
+    suspect_floor_m: float = 0.06
     confirm_cos: float = 0.5  # "the same side": cosine between the two points' residuals
     min_std_m: float = 0.03  # the seed's not-moving check (5.2.3)
     airborne_margin_m: float = 0.10  # a point this far above rolling height is in the air
@@ -112,6 +118,10 @@ class TrackConfig:
         if self.min_points < 2 or self.n_points < max(3, self.min_points):
             raise ValueError(f"track: need n_points >= max(3, min_points) and min_points >= 2, "
                              f"got {self.n_points} and {self.min_points}")
+        if self.suspect_track_sigmas is not None and not (
+                self.suspect_track_sigmas > 0 and 0 < self.suspect_floor_m <= self.suspect_residual_m):
+            raise ValueError("track: need suspect_track_sigmas > 0 and 0 < suspect_floor_m <= suspect_residual_m, "
+                             f"got {self.suspect_track_sigmas} and {self.suspect_floor_m}")
         for name in ("late_max_s", "kick_origin_min_speed_mps", "kick_origin_min_span_s"):
             if getattr(self, name) < 0:
                 raise ValueError(f"track.{name} must not be negative, got {getattr(self, name)}")
@@ -274,7 +284,7 @@ class BallTrack:
             return False
         if self.ready:
             held = self._gate.pending
-            verdict = self._gate.check(point, self._residual(point), sigma_m, self._suspect_gate())
+            verdict = self._gate.check(point, self._residual(point), sigma_m, self._suspect_gate(t_ns, sigma_m))
             if verdict.action == RESET:
                 self._restart(verdict.restart, sigma_m, held)
                 return True
@@ -318,7 +328,7 @@ class BallTrack:
                     and (held[0] - t_ns) * 1e-9 <= self.cfg.late_max_s):
                 return False
             point = (t_ns, x_m, y_m, z_m)
-            verdict = self._gate.check_earlier(point, self._residual(point), sigma_m, self._suspect_gate())
+            verdict = self._gate.check_earlier(point, self._residual(point), sigma_m, self._suspect_gate(t_ns, sigma_m))
             if verdict.action != RESET:
                 return False
             self._restart(verdict.restart, sigma_m, held)
@@ -331,7 +341,7 @@ class BallTrack:
         if t_s <= pts[0][0] or any(p[0] == t_s for p in pts):
             return False
         if self.ready:
-            gate = self._suspect_gate()
+            gate = self._suspect_gate(t_ns, sigma_m)
             gate = max(self.cfg.suspect_residual_m if gate is None else gate, self.cfg.suspect_sigmas * sigma_m)
             if self.residual_m(t_ns, x_m, y_m, z_m) > gate:
                 return False
@@ -409,9 +419,24 @@ class BallTrack:
         p0[2] = max(p0[2], self.ball_radius_m)
         self._refit([(tk, *p0, sigma0)] + pts)
 
-    def _suspect_gate(self) -> float | None:
-        """The suspect gate for the next point: tighter while the ball lies still."""
-        return None if self._model.is_moving(self.cfg.min_std_m) else self.cfg.still_suspect_residual_m
+    def _suspect_gate(self, t_ns: int, sigma_m: float) -> float | None:
+        """The suspect gate for a point at ``t_ns`` of error ``sigma_m``: tighter while the ball
+        lies still; for a moving ball ``suspect_track_sigmas`` of how far such a point is expected
+        off the prediction there (the prediction's error and the point's, both grown by how much
+        more the track's points scatter than they say), within [suspect_floor_m,
+        suspect_residual_m]; None: the gate's own."""
+        cfg = self.cfg
+        if not self._model.is_moving(cfg.min_std_m):
+            return cfg.still_suspect_residual_m
+        if cfg.suspect_track_sigmas is None or not self.ready:
+            return None
+        pts = list(self._window)[-len(self._model):]
+        chi2 = sum(((p[1] - f[0]) ** 2 + (p[2] - f[1]) ** 2) / p[4] ** 2
+                   for p, f in ((p, self._model.position_at(p[0])) for p in pts))
+        scale = max(1.0, chi2 / max(1, 2 * len(pts) - 4))  # two axes, two parameters each
+        u = self.uncertainty(t_ns)
+        spread2 = u.var_m2[0] + u.var_m2[1] + 2.0 * scale * max(sigma_m, MIN_SIGMA_M) ** 2
+        return min(cfg.suspect_residual_m, max(cfg.suspect_floor_m, cfg.suspect_track_sigmas * math.sqrt(spread2)))
 
     def _append(self, t_ns: int, x_m: float, y_m: float, z_m: float, sigma_m: float) -> None:
         if self._last is None:

@@ -17,8 +17,9 @@ widens to ``reset_sigmas`` times the point's own measurement error, the suspect 
 
 Two cameras report at their own pace: a point captured before the held one may arrive after
 it (the stereo pair's fix, matched on the right camera's later frame). ``check_earlier`` lets
-it confirm the held point as the next point would: suspect too and to the same side, the two
-reset the track in their time order, a frame sooner than waiting for the next.
+it confirm the held point as the next point would: suspect too, to the same side and less far
+off (the ball moves on), the two reset the track in their time order, a frame sooner than
+waiting for the next.
 """
 
 from __future__ import annotations
@@ -87,15 +88,19 @@ class ResidualGate:
                       suspect_m: float | None = None) -> Verdict:
         """The verdict on ``point``, captured before the held one (arriving after it).
 
-        ``RESET`` from (``point``, held) when it is suspect too and off to the held one's side;
-        otherwise ``HOLD``: nothing changes, the held point waits for the next (this one is not
-        the track's to take while a suspect point is held).
+        ``RESET`` from (``point``, held) when it is suspect too, off to the held one's side and
+        less far off than the held one (a ball that left the track gets further from it with
+        time; two cameras that place a still ball apart do not); otherwise ``HOLD``: nothing
+        changes, the held point waits for the next (this one is not the track's to take while a
+        suspect point is held).
         """
         r = math.sqrt(residual[0] ** 2 + residual[1] ** 2 + residual[2] ** 2)
         if self._pending is None or not point[0] < self._pending[0][0]:
             raise ValueError("check_earlier needs a held point captured after this one")
         suspect = self.suspect_residual_m if suspect_m is None else min(suspect_m, self.reset_residual_m)
-        if r > max(suspect, self.suspect_sigmas * sigma_m) and self._same_side(residual, self._pending[1]):
+        held_r = math.sqrt(sum(x * x for x in self._pending[1]))
+        if (max(suspect, self.suspect_sigmas * sigma_m) < r < held_r
+                and self._same_side(residual, self._pending[1])):
             held, self._pending = self._pending[0], None
             return Verdict(RESET, r, (point, held))
         return Verdict(HOLD, r)

@@ -225,7 +225,8 @@ def test_a_late_fix_from_before_a_held_one_confirms_the_kick_a_frame_sooner():
     assert track.last_t_ns == now + 40_000_000
 
 
-@pytest.mark.parametrize("late", [(-0.5 - 0.01, 1.0), (-0.5 + 0.15, 1.0)], ids=["on the rest point", "other side"])
+@pytest.mark.parametrize("late", [(-0.5 - 0.01, 1.0), (-0.5 + 0.15, 1.0), (-0.5 - 0.25, 1.0)],
+                         ids=["on the rest point", "other side", "further off than the held one"])
 def test_a_late_fix_that_does_not_confirm_the_held_one_changes_nothing(late):
     track = BallTrack()
     now, _ = _shot(track, 10, speed=0.0, noise=0.0)
@@ -234,6 +235,34 @@ def test_a_late_fix_that_does_not_confirm_the_held_one_changes_nothing(late):
     assert track.resets == 0 and track.held is not None and len(track) == 10
     assert not track.add_late(now - 20_000_000, -0.5 - 0.1, 1.0, 0.11)  # older than the track's newest
     assert track.resets == 0 and track.held is not None
+
+
+def _deflected(cfg, noise=0.01, seed=3):
+    """A ball at 5.5 m/s seen every 20 ms, deflected after 10 frames by 2.3 m/s sideways and back
+    (a glance off a robot); returns the frame of the first reset after the deflection, or None."""
+    rng = np.random.default_rng(seed)
+    track, p, v = BallTrack(cfg), np.array([0.3, -0.17]), np.array([-5.4, 0.5])
+    for i in range(30):
+        if i == 10:
+            v = np.array([-3.9, -1.3])
+        p = p + v * 0.02
+        q = p + rng.normal(0.0, noise, 2)
+        if track.add(T0_NS + i * 20_000_000, q[0], q[1], 0.11, sigma_m=noise) and i >= 10:
+            return i - 10
+    return None
+
+
+def test_a_deflection_of_a_well_followed_ball_resets_the_track_within_a_few_frames():
+    """Seed 5.2.4: the sliding fit bends towards a change of direction and "adapts very slowly";
+    a deflection bends a well-followed track by less than 0.15 m a frame, so a fixed gate never
+    holds a point of it. The gate in the track's own prediction errors does, by the third frame."""
+    assert _deflected(TrackConfig()) <= 3
+    assert _deflected(TrackConfig(suspect_track_sigmas=None)) is None
+    track = BallTrack()
+    _shot(track, 200, speed=4.0, noise=0.01, seed=11)
+    assert track.resets == 0  # a straight shot with its noise: none
+    with pytest.raises(ValueError, match="suspect_floor_m"):
+        TrackConfig(suspect_floor_m=0.2)
 
 
 def test_older_points_are_ignored():
