@@ -330,9 +330,16 @@ class RPS:
             late = self.cfg.merge == "both" and self.ball.track.add_late(msg.t_ns, *xyz, sigma_m=sigma)
             self.counts["late" if late else "stale"] += 1
             return late
-        self.ball.track.add(msg.t_ns, *xyz, sigma_m=sigma)
-        self.ball.update(msg.t_ns, msg.source, xyz, (msg.x_m, msg.y_m, msg.z_m))
+        track = self.ball.track
+        track.add(msg.t_ns, *xyz, sigma_m=sigma)
         self.counts["used"] += 1
+        if (self.cfg.state_ball == "track" and track.held is not None and track.held[0] == msg.t_ns
+                and track.residual_m(msg.t_ns, *xyz) <= self.cfg.track.reset_sigmas * sigma):
+            # held, but within its own error of the track (a far stereo fix whose error is half a
+            # metre): not the ball of its state, the track's is (else two cameras that place a
+            # far ball apart give a ball that jumps between them every frame)
+            return True
+        self.ball.update(msg.t_ns, msg.source, xyz, (msg.x_m, msg.y_m, msg.z_m))
         return True
 
     def _team_ball_fresh(self, now_ns: int) -> bool:

@@ -119,7 +119,7 @@ def test_a_fisheye_ball_is_not_used_while_the_stereo_just_saw_it_high():
 
 
 def test_weighted_merge_fuses_by_inverse_variance():
-    rps = make_rps(merge="weighted")
+    rps = make_rps(merge="weighted", state_ball="fix")  # the fused fix as it came
     for i in range(3):
         rps.on_ball(obs("stereo", T0 + i * 33 * MS, -2.0, 1.0, sigma=0.1), T0 + i * 33 * MS)
     ws = rps.on_ball(obs("fisheye", T0 + 80 * MS, -2.0, 1.6, sigma=0.2), T0 + 80 * MS)
@@ -304,6 +304,22 @@ def test_a_sighting_the_gate_holds_stays_the_ball_until_the_next_fix():
     assert rps.ball.track.held is None and rps.ball.track.resets == 0
     ws = rps.on_ball(unseen("stereo", t + 42 * MS), t + 62 * MS)
     assert ws.ball_source == "prediction" and ws.ball_y_m == pytest.approx(0.5)
+
+
+def test_a_held_sighting_within_its_own_error_of_the_track_is_not_the_ball():
+    """A ball 5.4 m out: the stereo (its error half a metre there, the head a few lost steps off)
+    places it 0.85 m to the side of the fisheye's fix every frame, which the track's gate holds
+    and drops in turn. Held but within its own error, the stereo's fix is not the ball of its
+    state: the track's is, and the ball stays where the fisheye has it."""
+    rps = make_rps()
+    ys = []
+    for k in range(12):
+        t = T0 + k * 40 * MS
+        ys.append(rps.on_ball(obs("fisheye", t, 1.18, 1.0, sigma=0.15), t + MS).ball_y_m)
+        ws = rps.on_ball(obs("stereo", t + 20 * MS, 1.6, 0.17, sigma=0.5), t + 21 * MS)
+        ys.append(ws.ball_y_m)
+    assert rps.ball.track.resets == 0
+    assert max(ys[4:]) - min(ys[4:]) < 0.05 and ws.ball_source == "fisheye"
 
 
 def test_a_still_ball_two_cameras_place_apart_is_one_ball_in_the_state():
