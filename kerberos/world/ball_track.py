@@ -430,12 +430,14 @@ class BallTrack:
             return cfg.still_suspect_residual_m
         if cfg.suspect_track_sigmas is None or not self.ready:
             return None
-        pts = list(self._window)[-len(self._model):]
-        chi2 = sum(((p[1] - f[0]) ** 2 + (p[2] - f[1]) ** 2) / p[4] ** 2
-                   for p, f in ((p, self._model.position_at(p[0])) for p in pts))
+        pts = list(self._window)  # as uncertainty() does, for the floor's two axes only
+        ts, ws = [p[0] for p in pts], [1.0 / p[4] ** 2 for p in pts]
+        fits = [self._model.position_at(t) for t in ts]
+        t = self._t(t_ns)
+        var = [_axis_uncertainty(ts, [p[1 + k] for p in pts], [f[k] for f in fits], ws, t)[0] for k in (0, 1)]
+        chi2 = sum(w * ((p[1] - f[0]) ** 2 + (p[2] - f[1]) ** 2) for w, p, f in zip(ws, pts, fits))
         scale = max(1.0, chi2 / max(1, 2 * len(pts) - 4))  # two axes, two parameters each
-        u = self.uncertainty(t_ns)
-        spread2 = u.var_m2[0] + u.var_m2[1] + 2.0 * scale * max(sigma_m, MIN_SIGMA_M) ** 2
+        spread2 = var[0] + var[1] + 2.0 * scale * max(sigma_m, MIN_SIGMA_M) ** 2
         return min(cfg.suspect_residual_m, max(cfg.suspect_floor_m, cfg.suspect_track_sigmas * math.sqrt(spread2)))
 
     def _append(self, t_ns: int, x_m: float, y_m: float, z_m: float, sigma_m: float) -> None:
