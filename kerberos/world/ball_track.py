@@ -430,9 +430,7 @@ class BallTrack:
             return cfg.still_suspect_residual_m
         if cfg.suspect_track_sigmas is None or not self.ready:
             return None
-        pts = list(self._window)  # as uncertainty() does, for the floor's two axes only
-        ts, ws = [p[0] for p in pts], [1.0 / p[4] ** 2 for p in pts]
-        fits = [self._model.position_at(t) for t in ts]
+        pts, ts, ws, fits = self._window_fit()
         t = self._t(t_ns)
         var = [_axis_uncertainty(ts, [p[1 + k] for p in pts], [f[k] for f in fits], ws, t)[0] for k in (0, 1)]
         chi2 = sum(w * ((p[1] - f[0]) ** 2 + (p[2] - f[1]) ** 2) for w, p, f in zip(ws, pts, fits))
@@ -455,15 +453,21 @@ class BallTrack:
             return self._last[1:]
         return self._model.position_at(self._t(t_ns))
 
+    def _window_fit(self):
+        """The window's points, their times and weights (inverse variances), and the model's fit
+        at each (the points themselves until the track is ready)."""
+        pts = list(self._window)
+        ts = [p[0] for p in pts]
+        ws = [1.0 / p[4] ** 2 for p in pts]
+        fits = [self._model.position_at(t) for t in ts] if self.ready else [p[1:4] for p in pts]
+        return pts, ts, ws, fits
+
     def uncertainty(self, t_ns: int) -> Uncertainty | None:
         """How well the track knows the ball at ``t_ns``: from a weighted line fit of each axis
         over the track's newest points, held against the model's own fit; None without points."""
         if self._last is None:
             return None
-        pts = list(self._window)
-        ts = [p[0] for p in pts]
-        ws = [1.0 / p[4] ** 2 for p in pts]
-        fits = [self._model.position_at(t) for t in ts] if self.ready else [p[1:4] for p in pts]
+        pts, ts, ws, fits = self._window_fit()
         t = self._t(t_ns)
         axes = [_axis_uncertainty(ts, [p[1 + k] for p in pts], [f[k] for f in fits], ws, t) for k in range(3)]
         return Uncertainty(tuple(a[0] for a in axes), tuple(a[1] for a in axes), tuple(a[2] for a in axes),
