@@ -93,6 +93,9 @@ class TrackConfig:
     suspect_track_sigmas: float | None = 2.5
     suspect_floor_m: float = 0.06
     confirm_cos: float = 0.5  # "the same side": cosine between the two points' residuals
+    # two points further apart than a ball this fast could go (plus their errors) are not one
+    # ball's: they never confirm each other (a ball placed anew; RoboCup kickers reach ~10 m/s)
+    max_speed_mps: float | None = 15.0
     min_std_m: float = 0.03  # the seed's not-moving check (5.2.3)
     airborne_margin_m: float = 0.10  # a point this far above rolling height is in the air
     # a point up to this much older than the newest is put in its place (the stereo pair, matched
@@ -122,6 +125,8 @@ class TrackConfig:
                 self.suspect_track_sigmas > 0 and 0 < self.suspect_floor_m <= self.suspect_residual_m):
             raise ValueError("track: need suspect_track_sigmas > 0 and 0 < suspect_floor_m <= suspect_residual_m, "
                              f"got {self.suspect_track_sigmas} and {self.suspect_floor_m}")
+        if self.max_speed_mps is not None and self.max_speed_mps <= 0:
+            raise ValueError(f"track.max_speed_mps must be positive (or none), got {self.max_speed_mps}")
         for name in ("late_max_s", "kick_origin_min_speed_mps", "kick_origin_min_span_s"):
             if getattr(self, name) < 0:
                 raise ValueError(f"track.{name} must not be negative, got {getattr(self, name)}")
@@ -231,7 +236,7 @@ class BallTrack:
         self.cfg, self.ball_radius_m = cfg, ball_radius_m
         self._model = make_model(cfg, ball_radius_m)
         self._gate = ResidualGate(cfg.reset_residual_m, cfg.suspect_residual_m, cfg.reset_sigmas,
-                                  cfg.confirm_cos, cfg.suspect_sigmas)
+                                  cfg.confirm_cos, cfg.suspect_sigmas, cfg.max_speed_mps)
         self.resets = 0
         self.clear()
 

@@ -211,6 +211,27 @@ def test_a_ball_kicked_from_rest_resets_the_track_by_its_third_frame():
     assert moved == [False, False, True]
 
 
+def test_a_ball_placed_anew_restarts_the_track_alone_not_from_a_held_point_no_ball_could_join():
+    """A held point near the old track and a ball put down 3 m away 20 ms later: to the same
+    side, but no ball goes 150 m/s; the new point starts the track alone (with the old gate the
+    two made a track of over 50 m/s, and the keeper ran for a shot)."""
+    track = BallTrack()
+    now, _ = _shot(track, 10, speed=0.0, noise=0.0)
+    assert not track.add(now + 20_000_000, -0.5 - 0.3, 1.0, 0.11, sigma_m=0.03)  # held
+    assert track.add(now + 40_000_000, -3.5, 1.2, 0.11, sigma_m=0.03)  # far off: a reset
+    assert len(track) == 1 and track.velocity() == (0.0, 0.0, 0.0)
+    unbounded = BallTrack(TrackConfig(max_speed_mps=None))
+    now, _ = _shot(unbounded, 10, speed=0.0, noise=0.0)
+    unbounded.add(now + 20_000_000, -0.5 - 0.3, 1.0, 0.11, sigma_m=0.03)
+    assert unbounded.add(now + 40_000_000, -3.5, 1.2, 0.11, sigma_m=0.03)
+    assert unbounded.velocity()[0] < -50.0  # what the bound prevents (a track through both)
+
+
+def test_the_track_speed_bound_must_be_positive():
+    with pytest.raises(ValueError, match="track.max_speed_mps"):
+        TrackConfig(max_speed_mps=0.0)
+
+
 def test_a_late_fix_from_before_a_held_one_confirms_the_kick_a_frame_sooner():
     """The stereo pair reports after a fisheye frame captured after it: a ball kicked from rest
     whose first moved fix (the fisheye's) is held is confirmed by the stereo's, which arrives
