@@ -73,7 +73,8 @@ class SimKeeper:
         self._pan_hi = math.floor((robot.pan_max_rad - robot.pan_home_rad) / rps)
         self._pan_top_sps = robot.pan_max_speed_radps / rps
         self.stepper = StepperHead(self._pan_top_sps, robot.pan_accel_radps2 / rps,
-                                   body.pan_accel_limit_radps2 / rps, body.pan_backlash_rad / rps)
+                                   body.pan_accel_limit_radps2 / rps, body.pan_backlash_rad / rps,
+                                   body.pan_pull_out_radps / rps)
         # kickers
         self._full_bar = tank_bar
         self._pressure = tank_bar

@@ -8,7 +8,8 @@ is the simulator's own model of what moves, in three parts:
   the whole pulses due. Its counter is what the board reports.
 - **rotor**: follows the pulses as long as the motor's torque allows. The torque falls with
   speed (pull-out curve), so the acceleration the rotor can give the head is
-  ``accel_limit * (1 - PULL_OUT_DROP * |v| / v_top)``. A rotor more than two half-steps
+  ``accel_limit * (1 - PULL_OUT_DROP * |v| / pull_out_sps)`` (the motor's rated speed, not
+  the firmware's top speed). A rotor more than two half-steps
   behind the field slips one electrical cycle (4 half-steps): those steps are lost, the
   board's count goes on as if they were not (seed 7.1, "the stereo camera motor sometimes
   returned the wrong angle").
@@ -35,8 +36,11 @@ class StepperHead:
     """Count, rotor and head of the pan stepper, in half-steps from pan home."""
 
     def __init__(self, max_speed_sps: float, accel_sps2: float, accel_limit_sps2: float = math.inf,
-                 backlash_steps: float = 0.0) -> None:
+                 backlash_steps: float = 0.0, pull_out_sps: float | None = None) -> None:
+        """``max_speed_sps``, ``accel_sps2``: the firmware's profile; ``accel_limit_sps2`` at rest
+        and ``pull_out_sps`` (default ``max_speed_sps``): the motor's."""
         self.max_speed_sps, self.accel_sps2 = max_speed_sps, accel_sps2
+        self.pull_out_sps = max_speed_sps if pull_out_sps is None else pull_out_sps
         self.accel_limit_sps2, self.backlash_steps = accel_limit_sps2, backlash_steps
         self.count = 0  # the board's step counter (pulses issued)
         self.target = 0
@@ -109,7 +113,7 @@ class StepperHead:
     def _follow(self) -> None:
         """The rotor chases the field with the torque it has; beyond two half-steps behind it slips."""
         field = self.count + self._frac - self.lost  # the half-stepped field, smoothed by the rotor's inertia
-        limit = self.accel_limit_sps2 * max(0.1, 1.0 - PULL_OUT_DROP * abs(self.rotor_speed) / self.max_speed_sps)
+        limit = self.accel_limit_sps2 * max(0.1, 1.0 - PULL_OUT_DROP * abs(self.rotor_speed) / self.pull_out_sps)
         want = self.rate_sps + (field - self.rotor) / FOLLOW_S  # the field pulls the rotor like a stiff spring
         dv = max(-limit * TICK_S, min(limit * TICK_S, want - self.rotor_speed))
         if math.isinf(limit):

@@ -21,8 +21,9 @@ fisheye hanging from a mast, two small drive wheels; seed 2.3):
   drilled by hand, 1 mm.
 - the head's tilt: the bracket and the pan axis, 0.7 degree. The pan's zero: where the home
   switch trips, 1 degree. Backlash of the pan gear: 0.1-0.4 degree (uniform), the range of
-  small spur and belt reductions. Torque: the firmware's ramp leaves the motor 20-50 %
-  margin at rest (uniform), less at speed (``sim.stepper``).
+  small spur and belt reductions. Torque: the motor and head as built accelerate at 1.2-1.5
+  times the 2700 deg/s^2 they are rated for (uniform) at rest, 30 % less at the rated 360 deg/s
+  (``sim.stepper``): the motor's own, whatever ramp the firmware is configured to ask.
 - the fisheye on its mast: 1.5 degrees of tilt about each horizontal axis, 2 degrees of yaw,
   5 mm sideways and 1 cm in height; its lens centre 3 px off (of 400), focal 2 %. The seed
   lost 5 degrees to exactly this (4.4.3).
@@ -46,6 +47,10 @@ from kerberos.world.cameras import FisheyeModel, PinholeModel, StereoRig
 from kerberos.world.robot import RobotConfig
 
 _DEG = math.pi / 180.0
+# the pan motor and head as rated (what a build's own torque is a margin of): acceleration at
+# rest, and the speed at which the pull-out torque has fallen by ``sim.stepper.PULL_OUT_DROP``
+PAN_MOTOR_ACCEL_RADPS2 = 2700.0 * _DEG
+PAN_MOTOR_SPEED_RADPS = 360.0 * _DEG
 
 
 @dataclass(frozen=True, slots=True)
@@ -111,6 +116,7 @@ class TrueRobot:
     pan_zero_rad: float = 0.0
     pan_backlash_rad: float = 0.0
     pan_accel_limit_radps2: float = math.inf
+    pan_pull_out_radps: float = PAN_MOTOR_SPEED_RADPS
     wheel_radii_m: tuple[float, float] = (0.05, 0.05)
     clocks: CameraClocks = CameraClocks({}, 0.0, 0)
 
@@ -143,7 +149,7 @@ class TrueRobot:
         return cls(true, left, right, rpy, fish, T_f,
                    pan_zero_rad=float(n(0, tol.pan_zero_rad)),
                    pan_backlash_rad=float(rng.uniform(*tol.pan_backlash_rad)),
-                   pan_accel_limit_radps2=float(robot.pan_accel_radps2 * rng.uniform(*tol.pan_torque_margin)),
+                   pan_accel_limit_radps2=float(PAN_MOTOR_ACCEL_RADPS2 * rng.uniform(*tol.pan_torque_margin)),
                    wheel_radii_m=radii, clocks=clocks)
 
     # --- what the renderer asks of a robot --------------------------------------------
@@ -208,7 +214,7 @@ class TrueRobot:
             "fisheye": {k: v for k, v in dataclasses.asdict(self.fisheye).items()},
             "T_robot_fisheye": np.asarray(self.T_fisheye).tolist(),
             "pan_zero_deg": math.degrees(self.pan_zero_rad), "pan_backlash_deg": math.degrees(self.pan_backlash_rad),
-            "pan_accel_limit_radps2": self.pan_accel_limit_radps2,
+            "pan_accel_limit_radps2": self.pan_accel_limit_radps2, "pan_pull_out_radps": self.pan_pull_out_radps,
             "wheel_radii_m": list(self.wheel_radii_m), "wheel_base_m": r.wheel_base_m,
             "clock_offset_ms": {k: v * 1e3 for k, v in self.clocks.offset_s.items()},
             "clock_jitter_ms": self.clocks.jitter_s * 1e3,
