@@ -317,10 +317,15 @@ class Bus:
         self._loop.call_later(RACE_POLL_S, self._watch_race, session, since, heard_at)
 
     def _end_race(self, closing: tuple = ()) -> None:
-        """Close the racing sessions left (and ``closing``), off the loop: zenoh's close of a
-        session whose handshakes are under way took 0.5 s, and the coach's loop must not wait."""
+        """Close the racing sessions left (and ``closing``), off the loop."""
         spares, self._spares = self._spares, []
-        closers = [sp.close for sp in spares] + [s.close for s in closing]
+        self._close_off_loop([sp.close for sp in spares] + [s.close for s in closing])
+
+    def _close_off_loop(self, closers: list) -> None:
+        """Run ``closers`` in a thread of their own (joined by ``close``): zenoh's close of a
+        session whose handshakes are under way took 0.5 s, and of one kept from a start over
+        under loss once 10 s (then it raised, out of a loop callback), and the coach's loop
+        must not wait."""
         if not closers:
             return
 
@@ -328,11 +333,11 @@ class Bus:
             for close in closers:
                 try:
                     close()
-                except zenoh.ZError:
-                    pass
+                except zenoh.ZError as exc:
+                    log.info("a session closed off the loop: %s", exc)
 
         self._closers = [t for t in self._closers if t.is_alive()]
-        t = threading.Thread(target=close_all, name="bus-close-spares")
+        t = threading.Thread(target=close_all, name="bus-close")
         t.start()
         self._closers.append(t)
 
@@ -470,8 +475,7 @@ class Bus:
             return
         old, held = self._retiring
         self._retiring = None
-        _undeclare_quietly(held)
-        old.close()
+        self._close_off_loop([lambda: _undeclare_quietly(held), old.close])
 
     def _close_session(self) -> None:
         _undeclare_quietly((*self._subs, *self._tokens))
@@ -483,10 +487,10 @@ class Bus:
     def close(self) -> None:
         """Undeclare everything and close the session (and one kept from a start over); safe twice."""
         self._end_race()
+        self._retire()
         for t in self._closers:
             t.join()
         self._closers.clear()
-        self._retire()
         if self._session is None:
             return
         self._close_session()

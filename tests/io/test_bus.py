@@ -2,9 +2,11 @@
 
 import asyncio
 import dataclasses
+import threading
 
 import msgpack
 import pytest
+import zenoh
 
 from kerberos.io import keys
 from kerberos.io.bus import Bus, BusConfig, Inbox
@@ -129,6 +131,27 @@ async def test_a_coach_starting_over_keeps_hearing_on_its_old_session_until_the_
         a.publish("coach_view", view(seq=seq + 1))
         topic, _, msg = await asyncio.wait_for(views.get(), 5)
         assert msg.seq == seq + 1
+
+
+@pytest.mark.asyncio
+async def test_a_session_kept_from_a_start_over_is_closed_off_the_loop_and_its_error_does_not_escape():
+    """Seen: closing a coach's old session under loss took 10 s, then raised, out of a loop
+    callback (the coach's loop stood still meanwhile)."""
+    a_cfg, b_cfg = _pair()
+    started, release = threading.Event(), threading.Event()
+
+    class SlowToClose:
+        def close(self) -> None:
+            started.set()
+            release.wait(10)
+            raise zenoh.ZError("close operation timed out!")
+
+    async with Bus(b_cfg) as b:
+        b._retiring = (SlowToClose(), [])
+        b._retire()  # returns while the close still waits
+        assert b._retiring is None and started.wait(10) and not release.is_set()
+        release.set()
+    assert not b._closers  # the bus's close joined it, and its error stayed inside
 
 
 @pytest.mark.asyncio
