@@ -81,6 +81,10 @@ class PlannerConfig:
     far_median_of: int = 5  # ... the new one being the median of the last this many (one stray frame is none)
     shot_horizon_s: float = 2.0  # a ball predicted to cross the goal within this is a shot
     shot_horizon_hysteresis_s: float = 0.4
+    # a restarted (young) track holds the shot only when its ball is within this of where the
+    # shot's ball would be now: a rebound or deflection starts where the old track left off, a
+    # ball placed anew (a referee's, a second ball) does not
+    shot_hold_m: float = 0.6
     shot_mouth_margin_m: float = 0.4  # ... crossing at most this far outside the posts
     shot_bar_margin_m: float = 0.15  # ... and at most this far over the bar
     shot_sigmas: float = 2.0  # ... and coming at the goal faster than this many sigma of its speed
@@ -109,7 +113,7 @@ class PlannerConfig:
         if self.pan_mode not in PAN_MODES:
             raise ValueError(f"planner.pan_mode must be one of {PAN_MODES}, got {self.pan_mode!r}")
         for name in ("close_dist_m", "unknown_timeout_s", "kick_refire_s", "pan_no_move_deg", "shot_horizon_s",
-                     "cover_sigma_floor_m"):
+                     "cover_sigma_floor_m", "shot_hold_m"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"planner.{name} must be positive, got {getattr(self, name)}")
 
@@ -161,6 +165,7 @@ class View:
     sigma_vx: float = 0.0  # the ball's speed towards the goal is this uncertain (1 sigma, m/s)
     sigma_v: float = 0.0  # ... and its speed over the floor
     young: bool = False  # the ball's track has just (re)started: too few points to fit
+    from_shot_m: float = math.inf  # the ball from where the last shot's ball would be now
     half_goal_m: float = 1.0  # the goal the predicates defend
     goal_height_m: float = 1.0
 
@@ -235,7 +240,8 @@ def shot_coming(v: View, c: PlannerConfig) -> bool:
 def shot_still_coming(v: View, c: PlannerConfig) -> bool:
     """Looser, and held while the track restarts (a rebound or a deflection: a few frames
     without a fit are no reason to give the shot up)."""
-    return (v.valid and v.young) or _shot_within(v, c, c.shot_horizon_s + c.shot_horizon_hysteresis_s, 1.5)
+    return ((v.valid and v.young and v.from_shot_m <= c.shot_hold_m)
+            or _shot_within(v, c, c.shot_horizon_s + c.shot_horizon_hysteresis_s, 1.5))
 
 
 SEED_SITUATIONS: tuple[Situation, ...] = (
@@ -290,6 +296,7 @@ class Planner:
         self._far_y: float | None = None  # the far target held inside its dead band
         self._far_recent: deque[float] = deque(maxlen=max(1, cfg.far_median_of))
         self._shot_y: float | None = None  # the last shot target, held while the track restarts
+        self._shot_ball: tuple[int, float, float, float, float] | None = None  # (t_ns, x, y, vx, vy) of its ball
         self._sweep_side: float | None = None  # +1 / -1: the side a ball behind is swept to
 
     def decide(self, state: WorldState, now_ns: int) -> PlannerOutput:
@@ -301,6 +308,9 @@ class Planner:
             self._far_recent.clear()
         if self.situation != "shot":
             self._shot_y = None
+            self._shot_ball = None
+        elif v.shot is not None:
+            self._shot_ball = (now_ns, v.bx, v.by, v.vx, v.vy)
         if self.situation != "behind":
             self._sweep_side = None
         target = self._rule()(self, v)
@@ -351,7 +361,16 @@ class Planner:
                     sigma_vx=math.sqrt(state.ball_var_vx_m2ps2),
                     sigma_v=math.sqrt(state.ball_var_vx_m2ps2 + state.ball_var_vy_m2ps2),
                     young=state.ball_valid and state.ball_track_points < self.min_fit_points,
+                    from_shot_m=self._from_shot(bx, by, now_ns),
                     half_goal_m=self.field.half_goal_width_m, goal_height_m=self.field.goal_height_m)
+
+    def _from_shot(self, bx: float, by: float, now_ns: int) -> float:
+        """How far the ball is from where the last shot's ball would be now (inf: no shot)."""
+        if self._shot_ball is None:
+            return math.inf
+        t_ns, x, y, vx, vy = self._shot_ball
+        dt = (now_ns - t_ns) / _NS
+        return math.hypot(bx - (x + vx * dt), by - (y + vy * dt))
 
     def _gap(self, bx: float, by: float, state: WorldState) -> float:
         """Ball surface to the keeper's footprint (0 when it touches or overlaps)."""

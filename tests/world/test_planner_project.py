@@ -120,6 +120,25 @@ def test_a_coming_shot_is_met_where_it_crosses_and_far_takes_over_when_it_turns_
     assert out.decision.situation == "far"
 
 
+def test_a_restarting_track_holds_the_shot_only_where_the_shots_ball_went_on():
+    """A rebound or a deflection restarts the track where the ball was: the shot is held while
+    the new track is too young to fit. A ball put down elsewhere (for the next shot, seen in the
+    suite's stagings) is no continuation: the shot's target is not held for it."""
+    def young(ball):
+        s = ws(t_ns=T0 + 40 * MS, ball=ball, moving=False)
+        return dataclasses.replace(s, ball_track_points=1)
+
+    ball, v = shot_at(0.5)
+    p = planner()
+    assert p.decide(ws(ball=ball, v=v), T0).decision.situation == "shot"
+    near = (ball[0] + v[0] * 0.04 + 0.1, ball[1] + v[1] * 0.04 - 0.1)  # deflected: off its old line
+    assert p.decide(young(near), T0 + 40 * MS).decision.situation == "shot"
+    p = planner()
+    p.decide(ws(ball=ball, v=v), T0)
+    out = p.decide(young((-1.0, 1.5)), T0 + 40 * MS)  # put down 1.8 m away
+    assert out.decision.situation == "far"
+
+
 def _crossing_s(x, v):
     c = bl.crossing_x((0.0, x, 0.0, R, -v, 0.0, 0.0), FIELD.our_goal_line_x_m, R, bl.BallisticsConfig())
     return math.inf if c is None else c[0]
