@@ -54,9 +54,10 @@ def test_short_match_with_one_process_per_actor_saves_and_localises():
     assert row and int(row.group(1)) == fixes["fixes_used"]
 
 
-@pytest.mark.xfail(strict=True, reason="the smooth head's pan prediction is off by up to a half-step between "
-                   "the two captures of a pair: stereo p95 14.8 % here (docs/vision.md)")
 def test_the_projects_smooth_head_localises_a_moving_ball_as_well():
+    """Held since the firmware's ramp is within the motor's torque (1500 deg/s^2): 10.0 % here;
+    at 2700 deg/s^2 it was 14.8 % (the prediction a half-step off between a pair's captures,
+    docs/vision.md)."""
     s = play({"sim.tolerances": False, "sim.light": False})
     assert s["stereo"]["n"] > 10 and s["stereo"]["relative"]["p95"] <= 0.10
 
