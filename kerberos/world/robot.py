@@ -45,7 +45,7 @@ class RobotConfig:
     pan_max_speed_radps: float = math.radians(360.0)
     # the firmware's ramp: 3333 steps/s^2, top speed in 0.24 s. The motor is rated for 2700 deg/s^2
     # at rest and has 30 % less torque at 360 deg/s; at a ramp of the rating the head lost steps
-    # whenever it braked from speed (92 in the seed-7 match; 20 at this ramp: docs/vision.md)
+    # whenever it braked from speed (92 in the seed-7 match; 20-24 at this ramp: docs/vision.md)
     pan_accel_radps2: float = math.radians(1500.0)
     stereo_baseline_m: float = 0.12
     stereo_width_px: int = 320
