@@ -93,6 +93,9 @@ def _schema(cls) -> tuple:
     rows = []
     for f in dataclasses.fields(cls):
         t = hints[f.name]
+        if typing.get_origin(t) is tuple and f.metadata.get("points"):  # ``messages.points``
+            rows.append((f.name, _as_points, _points_checker(cls.__name__, f.metadata)))
+            continue
         if typing.get_origin(t) is tuple:  # figures by name (``messages.named``)
             rows.append((f.name, _as_named, _named_checker(cls.__name__, f.metadata)))
             continue
@@ -103,6 +106,33 @@ def _schema(cls) -> tuple:
 
 def _as_named(v) -> tuple:
     return tuple((str(k), float(x)) for k, x in (v.items() if isinstance(v, dict) else v))
+
+
+def _as_points(v) -> tuple:
+    return tuple((float(x), float(y)) for x, y in v)
+
+
+def _points_checker(cls_name: str, meta):
+    lo, hi = meta["range"]
+    most = meta["max_entries"]
+
+    def check(name: str, v):
+        where = f"{cls_name}.{name}"
+        if not isinstance(v, (tuple, list)):
+            raise DecodeError(f"{where}: expected an array of [x, y] points, got {type(v).__name__}")
+        if len(v) > most:
+            raise DecodeError(f"{where}: more than {most} points")
+        out = []
+        for item in v:
+            if not isinstance(item, (tuple, list)) or len(item) != 2:
+                raise DecodeError(f"{where}: an entry is not an [x, y] point")
+            for c in item:
+                if isinstance(c, bool) or not isinstance(c, (int, float)) or not math.isfinite(c) or not lo <= c <= hi:
+                    raise DecodeError(f"{where}: {c!r} is not a finite number within [{lo:g}, {hi:g}]")
+            out.append((float(item[0]), float(item[1])))
+        return tuple(out)
+
+    return check
 
 
 _NAME_MAX = 32

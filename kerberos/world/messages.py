@@ -39,6 +39,11 @@ def named(max_entries: int = 32):
     return field(default=(), metadata={"max_entries": max_entries, "range": (-_BIG * 1e3, _BIG * 1e3)})
 
 
+def points(max_entries: int = 8, limit: float = 100.0):
+    """Points in a plane, ``((x, y), ...)``, finite, each coordinate within +-``limit``."""
+    return field(default=(), metadata={"max_entries": max_entries, "range": (-limit, limit), "points": True})
+
+
 def POS():  # noqa: N802 - reads like a unit
     return rng(-100.0, 100.0)
 
@@ -146,6 +151,9 @@ class BallObservation:
     # stereo: how far the pan board's count is off the head (steps the stepper lost, seen by
     # the two cameras: kerberos.world.pan_check), as the locator knows it after this frame
     pan_offset_rad: float = rng(-10.0, 10.0, default=0.0)
+    # fisheye: the robots seen in the same frame (seed 7.2: "the positions of other robots can be
+    # very useful"), each the floor point of its footprint's centre, robot-local, nearest first
+    obstacles_xy_m: tuple[tuple[float, float], ...] = points(8)
 
 
 @dataclass(frozen=True, slots=True)
@@ -232,6 +240,9 @@ class WorldState:
     ball_track_age_s: float = rng(0.0, 1e6, default=0.0)
     ball_track_points: int = rng(0, 1_000_000, default=0)
     pan_offset_rad: float = rng(-10.0, 10.0, default=0.0)  # the pan board's count less the head's angle
+    # other robots on the field (the RPS's "evils" and "goods", 5.1: one list, no team told apart),
+    # field coordinates, from the fisheye's newest frame while it is younger than rps.obstacle_ttl_s
+    obstacles_xy_m: tuple[tuple[float, float], ...] = points(8)
 
 
 # --- decisions and commands -------------------------------------------------------------

@@ -24,6 +24,8 @@ def sample(cls):
             values[f.name] = sorted(choices)[0] if choices else "grabber_left"
         elif t is bytes:
             values[f.name] = b"\xff\xd8 a small jpeg \x00\x01"
+        elif typing.get_origin(t) is tuple and f.metadata.get("points"):  # points in a plane
+            values[f.name] = ((1.5, -2.0), (0.25, 3.0))
         elif typing.get_origin(t) is tuple:  # figures by name
             values[f.name] = (("fixes_used", 3.0), ("pan_offset_deg", -1.5))
         else:
@@ -129,3 +131,36 @@ def test_bad_figures_are_refused_with_the_field_named(figures, words):
 def test_a_figure_with_a_bad_name_is_refused_at_the_sender():
     with pytest.raises(codec.EncodeError, match="figures"):
         codec.encode(_health(figures=(("Fixes Used", 1.0),)))
+
+
+def _fisheye(**kw):
+    return m.BallObservation(**{**dataclasses.asdict(sample(m.BallObservation)), "source": "fisheye", **kw})
+
+
+def test_points_round_trip():
+    msg = _fisheye(obstacles_xy_m=((1.0, -2.5), (3, 4)))
+    assert codec.decode(m.BallObservation, codec.encode(msg)).obstacles_xy_m == ((1.0, -2.5), (3.0, 4.0))
+    assert codec.decode(m.BallObservation, codec.encode(_fisheye(obstacles_xy_m=()))).obstacles_xy_m == ()
+
+
+@pytest.mark.parametrize("points, words", [
+    ("1,2", "expected an array"),
+    ([[1.0]], "not an \\[x, y\\] point"),
+    ([[1.0, 2.0, 3.0]], "not an \\[x, y\\] point"),
+    ([[1.0, "2"]], "'2' is not a finite number"),
+    ([[1.0, float("nan")]], "nan is not a finite number"),
+    ([[1.0, 500.0]], "500.0 is not a finite number within"),
+    ([[True, 1.0]], "True is not a finite number"),
+    ([[i, i] for i in range(9)], "more than 8 points"),
+])
+def test_bad_points_are_refused_with_the_field_named(points, words):
+    raw = msgpack.unpackb(codec.encode(_fisheye()))
+    raw["obstacles_xy_m"] = points
+    with pytest.raises(codec.DecodeError, match="BallObservation.obstacles_xy_m") as err:
+        codec.decode(m.BallObservation, msgpack.packb(raw))
+    assert err.match(words)
+
+
+def test_points_out_of_range_are_refused_at_the_sender():
+    with pytest.raises(codec.EncodeError, match="obstacles_xy_m"):
+        codec.encode(_fisheye(obstacles_xy_m=((0.0, 1e6),)))
