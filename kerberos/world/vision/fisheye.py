@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from kerberos.world.cameras import FisheyeModel
@@ -123,3 +124,38 @@ def ground_metres_per_pixel(ground_xy: np.ndarray) -> np.ndarray:
     dv = np.linalg.norm(np.gradient(ground_xy, axis=0), axis=-1)
     return np.fmax(du, dv)
 
+
+
+def robot_footprints(dark: np.ndarray, floor_xy_m: np.ndarray, floor_range_m: np.ndarray, min_area_px: int,
+                     half_size_m: float, merge_m: float, max_robots: int) -> tuple[tuple[float, float], ...]:
+    """Robots in a fisheye image: the footprint centres (robot frame, nearest first) of dark blobs.
+
+    ``dark``: (H, W) uint8, nonzero where a robot's black may be (lens, own body and the sky
+    already masked out); ``floor_xy_m`` (H, W, 2) and ``floor_range_m`` (H, W): where each
+    pixel's ray meets the floor (z = 0) and how far that is (inf: no floor). Seen from above,
+    a robot's lowest, nearest edge is the pixel of its blob with the nearest floor point; its
+    centre lies ``half_size_m`` further along that bearing. The marker band splits a robot
+    into blobs one above the other, and the part above it maps to floor far behind the robot:
+    a blob within ``merge_m`` of a nearer robot, or behind it inside the bearings its width
+    spans seen from here (where it hides the floor anyway), is that robot.
+    """
+    n, labels, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(
+        np.ascontiguousarray(dark, dtype=np.uint8), 8, cv2.CV_32S, cv2.CCL_BBDT)
+    found = []
+    for i in np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] >= max(1, min_area_px)) + 1:
+        x, y, w, h = (int(v) for v in stats[i, :4])
+        rng = np.where(labels[y:y + h, x:x + w] == i, floor_range_m[y:y + h, x:x + w], np.inf)
+        j = int(np.argmin(rng))
+        r = float(rng.flat[j])
+        if not math.isfinite(r) or r <= 0.0:
+            continue
+        px, py = (float(c) for c in floor_xy_m[y + j // w, x + j % w])
+        found.append((r, px * (r + half_size_m) / r, py * (r + half_size_m) / r))
+    found.sort()
+    kept: list[tuple[float, float, float, float]] = []  # x, y, bearing, half the bearings it spans
+    for r, cx, cy in found:
+        bearing = math.atan2(cy, cx)
+        if all(math.hypot(cx - kx, cy - ky) > merge_m and abs(math.remainder(bearing - kb, 2 * math.pi)) > kw
+               for kx, ky, kb, kw in kept):
+            kept.append((cx, cy, bearing, math.atan2(merge_m, r)))
+    return tuple((x, y) for x, y, _, _ in kept[:max_robots])

@@ -7,6 +7,7 @@ matrix, map and table that does not change per frame is built once in ``__init__
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -170,7 +171,10 @@ class FisheyeBallLocator:
                  min_area_px: int = 3, min_roundness: float = 40.0, sigma_px: float = 0.5,
                  area_ratio: tuple[float, float] = (0.25, 8.0), body_margin_m: float = 0.0,
                  air_radius: tuple[float, float] = (1.06, 0.6), size_rel_sigma: float = 0.015,
-                 calibration: FisheyeCalibration | None = None) -> None:
+                 calibration: FisheyeCalibration | None = None, robots: bool = True,
+                 robot_table: ColorTable | None = None, robot_min_area_px: int = 12,
+                 robot_half_size_m: float = 0.225, robot_merge_m: float = 0.45, robot_range_m: float = 6.0,
+                 robot_body_margin_m: float = 0.05) -> None:
         """``air_radius`` (ratio, pixels): a blob whose radius (sqrt(area / pi)) is more than
         ratio times a floor ball's at its floor point plus the pixels is a ball in the air, placed
         by its size. Measured: rendered balls on the floor are within 3 % of the expected radius
@@ -201,6 +205,21 @@ class FisheyeBallLocator:
         self.metres_per_px = fe.ground_metres_per_pixel(ground)
         self.sr_per_px = fe.solid_angle_per_pixel(rays)
         self._origin = origin
+        self.robots = robots
+        self._robot_args = (robot_min_area_px, robot_half_size_m, robot_merge_m)
+        if robots:
+            self._dark_lut = (robot_table or ColorTable.from_hsv()).color_lut(Color.BLACK)
+            floor, on_floor = fe.ground_points(rays, origin, 0.0, robot_range_m)
+            # the own body, seen from above the lens: a ray that meets the body's top face within
+            # its footprint (grown by the margin) sees the body, never the floor beyond
+            top, _ = fe.ground_points(rays, origin, robot.body_height_m, robot_range_m)
+            m = robot_body_margin_m
+            with np.errstate(invalid="ignore"):
+                own = (np.abs(top[..., 0]) <= self._half_body[0] + m) & (np.abs(top[..., 1]) <= self._half_body[1] + m)
+            usable = lens & on_floor & ~own
+            self._floor_xy = np.where(usable[..., None], floor, 0.0).astype(np.float32)
+            self._floor_range = np.where(usable, np.hypot(floor[..., 0], floor[..., 1]), np.inf).astype(np.float32)
+            self._robot_valid = usable.astype(np.uint8)
 
     def _in_body(self, x_m, y_m):
         with np.errstate(invalid="ignore"):
@@ -220,7 +239,20 @@ class FisheyeBallLocator:
         blobs = [b for b in find_blobs(mask, self.min_area_px) if self._plausible(b)]
         return best_ball_blob(blobs, self.min_area_px, self.min_roundness)
 
+    def robot_positions(self, img: np.ndarray) -> tuple[tuple[float, float], ...]:
+        """The other robots in one fisheye image: footprint centres, robot frame, nearest first."""
+        if not self.robots:
+            return ()
+        dark = mask_from_lut(self._dark_lut, img) & self._robot_valid
+        return fe.robot_footprints(dark, self._floor_xy, self._floor_range, *self._robot_args, max_robots=8)
+
     def locate(self, img: np.ndarray, t_ns: int, seq: int) -> BallObservation:
+        """The ball and the other robots (``robot_positions``) in one fisheye image."""
+        obs = self.locate_ball(img, t_ns, seq)
+        found = self.robot_positions(img)
+        return dataclasses.replace(obs, obstacles_xy_m=found) if found else obs
+
+    def locate_ball(self, img: np.ndarray, t_ns: int, seq: int) -> BallObservation:
         """Ball from one fisheye image (H, W, 3) BGR uint8.
 
         A ball on the floor is where its pixel's ray meets the floor (seed 4.4.2). A ball in the

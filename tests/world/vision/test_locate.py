@@ -234,3 +234,32 @@ def test_stereo_learns_the_right_cameras_clock_offset_from_a_moving_ball(robot, 
     last = [e for k, e in errs.items() if k >= 60]
     assert len(first) >= 15 and len(last) >= 15
     assert sum(last) / len(last) < 0.6 * sum(first) / len(first)
+
+
+def test_fisheye_finds_the_other_robots_on_rendered_frames(robot, field, table, fisheye):
+    from kerberos.sim.render import Renderer
+    from kerberos.sim.scene import RobotBox, Scene
+
+    renderer = Renderer(field, robot, seed=7)
+    keeper = (-4.15, 0.2, math.pi / 2)
+    T_field_robot = g.field_from_robot(*keeper)
+    fish = np.empty((400, 400, 3), np.uint8)
+
+    def on_field(local):
+        pts = [g.apply(T_field_robot, np.array([x, y, 0.0]))[:2] for x, y in local]
+        return [p for p in pts if abs(p[0]) <= field.half_length_m and abs(p[1]) <= field.half_width_m]
+
+    renderer.render_fisheye(Scene((-2.0, -0.5, 0.11), (0.0, 0.0, 0.0), keeper), fish)
+    assert on_field(fisheye.locate(fish, 0, seq=1).obstacles_xy_m) == []  # no robot, not even the keeper itself
+    placements = [((-2.9, 0.5, 0.4), (-1.6, -1.4, 1.2)), ((-3.4, -0.9, 0.0), (-0.8, 1.3, 2.0), (-2.2, 2.0, 0.7))]
+    for k, boxes in enumerate(placements):
+        robots = tuple(RobotBox(x, y, th, marker=Color.CYAN if i % 2 else Color.MAGENTA) for i, (x, y, th) in enumerate(boxes))
+        renderer.render_fisheye(Scene((-2.0, -0.5, 0.11), (0.0, 0.0, 0.0), keeper, robots), fish)
+        obs = fisheye.locate(fish, k, seq=k)
+        assert obs.seen  # the ball is found as before
+        found = on_field(obs.obstacles_xy_m)
+        for x, y, _ in boxes:  # each robot once, its centre within 0.25 m
+            assert sum(math.hypot(p[0] - x, p[1] - y) < 0.25 for p in found) == 1, (x, y, found)
+        assert len(found) == len(boxes)
+    off = FisheyeBallLocator(robot, field, table, robots=False)
+    assert off.locate(fish, 9, seq=9).obstacles_xy_m == ()
