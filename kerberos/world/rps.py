@@ -65,6 +65,10 @@ class RPSConfig:
     stereo_rel_sigma: float = 0.10  # stereo error ~10% of the distance (seed 4.3.6)
     fisheye_rel_sigma: float = 0.10  # fisheye radius error ~10% on the ground (seed 4.4.3)
     min_sigma_m: float = 0.02
+    # the other robots the fisheye saw (seed 7.2's wish; 5.1's "evils" and "goods", teams not told
+    # apart) stay in the state this long after their frame; those beyond the field's lines are not
+    # robots in play (people beside the field, the goal's dark inside)
+    obstacle_ttl_s: float = 0.3
     odom_history_s: float = 1.0  # how far back observations can be placed on the keeper's path
     odom_max_extrapolation_s: float = 0.2  # past the newest odometry, dead-reckon this long at most
     self_ttl_s: float = 0.5  # odometry older than this: the keeper is lost
@@ -82,7 +86,7 @@ class RPSConfig:
                 raise ValueError(f"rps.{name} must be positive, got {getattr(self, name)}")
         if self.dispute_s is not None and self.dispute_s < 0:
             raise ValueError(f"rps.dispute_s must not be negative, got {self.dispute_s}")
-        for name in ("ball_ttl_s", "odom_history_s", "self_ttl_s"):
+        for name in ("ball_ttl_s", "odom_history_s", "self_ttl_s", "obstacle_ttl_s"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"rps.{name} must be positive, got {getattr(self, name)}")
 
@@ -193,6 +197,7 @@ class RPS:
         self._untrusted: list[tuple[int, tuple, float]] = []  # the fisheye's untrusted floor fixes in a row
         self._fixes: dict[str, tuple[int, float]] = {}  # per camera: its newest fix's (t_ns, residual_m)
         self.team_ball: tuple[int, float, float] | None = None  # (seen at t_ns, x_m, y_m), field
+        self.obstacles: tuple[int, tuple[tuple[float, float], ...]] = (0, ())  # (frame t_ns, field points)
 
     def on_team_ball(self, msg: TeamBall, now_ns: int) -> None:
         """A ball another robot sees, forwarded by the coach, with its age (5.1.7).
@@ -213,6 +218,8 @@ class RPS:
         self._self_update(now_ns)
         if msg.source == "stereo":
             self.pan_offset_rad = msg.pan_offset_rad
+        else:
+            self.obstacles = (msg.t_ns, self._on_field(msg.t_ns, msg.obstacles_xy_m))
         used = msg.seen and self._merge(msg)
         if not msg.seen:
             self.counts["unseen"] += 1
@@ -243,6 +250,20 @@ class RPS:
         # places by its size, with the height that gives
         z = max(msg.z_m, self.field.ball_radius_m)
         return x0 + c * msg.x_m - s * msg.y_m, y0 + s * msg.x_m + c * msg.y_m, z
+
+    def _on_field(self, t_ns: int, local_xy: tuple) -> tuple[tuple[float, float], ...]:
+        """Robot-local points of a frame in field coordinates, those beyond the lines left out."""
+        if not local_xy:
+            return ()
+        x0, y0, th = self.me.pose_at(t_ns)
+        c, s = math.cos(th), math.sin(th)
+        hx, hy = self.field.half_length_m, self.field.half_width_m
+        pts = ((x0 + c * x - s * y, y0 + s * x + c * y) for x, y in local_xy)
+        return tuple((_clamp(x, _POS_LIMIT), _clamp(y, _POS_LIMIT)) for x, y in pts if abs(x) <= hx and abs(y) <= hy)
+
+    def _obstacles_now(self, now_ns: int) -> tuple[tuple[float, float], ...]:
+        t_ns, pts = self.obstacles
+        return pts if pts and (now_ns - t_ns) / _NS <= self.cfg.obstacle_ttl_s else ()
 
     def _merge(self, msg: BallObservation) -> bool:
         """Apply the priority rules; True when the observation became the ball."""
@@ -357,7 +378,7 @@ class RPS:
             ball_ttl_s=_clamp(self.cfg.team_ball_ttl_s - age, 100.0), ball_age_s=min(age, 1e6),
             self_x_m=_clamp(x, _POS_LIMIT), self_y_m=_clamp(y, _POS_LIMIT), self_theta_rad=th,
             self_v_mps=_clamp(self.me.v_mps, _VEL_LIMIT), pan_rad=float(self.pan_rad - self.pan_offset_rad),
-            pan_offset_rad=self.pan_offset_rad,
+            pan_offset_rad=self.pan_offset_rad, obstacles_xy_m=self._obstacles_now(now_ns),
             cause_camera=cause[0], cause_seq=cause[1], cause_t_ns=cause[2])
 
     def _publish(self, t_ns: int, now_ns: int, obs_source: str, obs_seq: int,
@@ -390,7 +411,7 @@ class RPS:
             ball_ttl_s=_clamp(ball.ttl_s(now_ns), 100.0), ball_age_s=min(ball.age_s(now_ns), 1e6),
             self_x_m=_clamp(x, _POS_LIMIT), self_y_m=_clamp(y, _POS_LIMIT), self_theta_rad=th,
             self_v_mps=_clamp(self.me.v_mps, _VEL_LIMIT), pan_rad=float(self.pan_rad - self.pan_offset_rad),
-            pan_offset_rad=self.pan_offset_rad,
+            pan_offset_rad=self.pan_offset_rad, obstacles_xy_m=self._obstacles_now(now_ns),
             cause_camera=cause[0], cause_seq=cause[1], cause_t_ns=cause[2], **unc)
 
 

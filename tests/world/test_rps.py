@@ -367,3 +367,21 @@ def test_negative_new_track_and_merge_settings_are_refused():
                 {"still_floor_track_m": -0.2}, {"outside_margin_m": 0.0}, {"state_ball": "raw"}):
         with pytest.raises(ValueError, match=next(iter(bad))):
             RPSConfig(**bad)
+
+
+def _local(gx, gy, pose=HOME):
+    x0, y0, th = pose
+    dx, dy = gx - x0, gy - y0
+    return (math.cos(th) * dx + math.sin(th) * dy, -math.sin(th) * dx + math.cos(th) * dy)
+
+
+def test_the_robots_the_fisheye_saw_are_in_the_state_in_field_coordinates_while_young():
+    rps = make_rps(obstacle_ttl_s=0.3)
+    seen = (_local(-3.0, 0.4), _local(-1.5, -1.0), _local(-5.2, 0.3), _local(-2.0, 3.4))  # the last two: off the field
+    ws = rps.on_ball(dataclasses.replace(obs("fisheye", T0, -2.0, 1.0), obstacles_xy_m=seen), T0 + 10 * MS)
+    assert [c for p in ws.obstacles_xy_m for c in p] == pytest.approx([-3.0, 0.4, -1.5, -1.0])
+    ws = rps.on_ball(obs("stereo", T0 + 20 * MS, -2.0, 1.0), T0 + 30 * MS)  # the stereo sees no robots
+    assert len(ws.obstacles_xy_m) == 2
+    assert rps.state(T0 + 290 * MS).obstacles_xy_m and not rps.state(T0 + 310 * MS).obstacles_xy_m
+    ws = rps.on_ball(unseen("fisheye", T0 + 40 * MS), T0 + 50 * MS)  # a newer frame without robots
+    assert ws.obstacles_xy_m == ()
