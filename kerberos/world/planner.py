@@ -85,6 +85,13 @@ class PlannerConfig:
     # shot's ball would be now: a rebound or deflection starts where the old track left off, a
     # ball placed anew (a referee's, a second ball) does not
     shot_hold_m: float = 0.6
+    # a shot whose path meets another robot before the goal (it passes within deflect_radius_m of
+    # its centre: half a 45 cm robot's diagonal, the ball's radius and 10 cm) is met from where
+    # the bisector of the goal's angle at that point meets the line, not where the path crosses
+    # it: the robot deflects it, nobody knows where (traced: a keeper that ran to cover the first
+    # path could not stop and come back in the 0.3-0.4 s left after the deflection)
+    deflect_hedge: bool = True
+    deflect_radius_m: float = 0.53
     shot_mouth_margin_m: float = 0.4  # ... crossing at most this far outside the posts
     shot_bar_margin_m: float = 0.15  # ... and at most this far over the bar
     shot_sigmas: float = 2.0  # ... and coming at the goal faster than this many sigma of its speed
@@ -113,7 +120,7 @@ class PlannerConfig:
         if self.pan_mode not in PAN_MODES:
             raise ValueError(f"planner.pan_mode must be one of {PAN_MODES}, got {self.pan_mode!r}")
         for name in ("close_dist_m", "unknown_timeout_s", "kick_refire_s", "pan_no_move_deg", "shot_horizon_s",
-                     "cover_sigma_floor_m", "shot_hold_m"):
+                     "cover_sigma_floor_m", "shot_hold_m", "deflect_radius_m"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"planner.{name} must be positive, got {getattr(self, name)}")
 
@@ -168,6 +175,7 @@ class View:
     from_shot_m: float = math.inf  # the ball from where the last shot's ball would be now
     half_goal_m: float = 1.0  # the goal the predicates defend
     goal_height_m: float = 1.0
+    obstacles: tuple[tuple[float, float], ...] = ()  # other robots (field x, y), from the fisheye
 
 
 @dataclass(frozen=True, slots=True)
@@ -362,7 +370,8 @@ class Planner:
                     sigma_v=math.sqrt(state.ball_var_vx_m2ps2 + state.ball_var_vy_m2ps2),
                     young=state.ball_valid and state.ball_track_points < self.min_fit_points,
                     from_shot_m=self._from_shot(bx, by, now_ns),
-                    half_goal_m=self.field.half_goal_width_m, goal_height_m=self.field.goal_height_m)
+                    half_goal_m=self.field.half_goal_width_m, goal_height_m=self.field.goal_height_m,
+                    obstacles=state.obstacles_xy_m)
 
     def _from_shot(self, bx: float, by: float, now_ns: int) -> float:
         """How far the ball is from where the last shot's ball would be now (inf: no shot)."""
@@ -440,11 +449,32 @@ class Planner:
         s = v.shot
         if s is None:  # the track restarts: hold on
             return self._bisector(v) if self._shot_y is None else self._on_line(self._shot_y, "fast")
-        half_cover = self.robot.body_length_m / 2 + self.field.ball_radius_m
-        y = cover_y(s, half_cover, self.field.half_goal_width_m, -self.line.half_length_m, self.line.half_length_m,
-                    self.cfg.cover_sigma_floor_m, self.field.our_goal_line_x_m)
+        meets = self._deflector(v) if self.cfg.deflect_hedge else None
+        if meets is not None:
+            y = self.line.bisector_y(*meets, self.field.half_goal_width_m)
+        else:
+            half_cover = self.robot.body_length_m / 2 + self.field.ball_radius_m
+            y = cover_y(s, half_cover, self.field.half_goal_width_m, -self.line.half_length_m,
+                        self.line.half_length_m, self.cfg.cover_sigma_floor_m, self.field.our_goal_line_x_m)
         self._shot_y = y
         return self._on_line(y, "fast", max(v.shot_in_s, 0.0))
+
+    def _deflector(self, v: View) -> tuple[float, float] | None:
+        """Where the ball, rolling on as it goes, first meets another robot before it crosses
+        the goal line (None: it meets none). On the floor plane; a ball in the air over a robot
+        is met the same (a lob passing a robot rarely is a shot at all)."""
+        sp2 = v.vx * v.vx + v.vy * v.vy
+        if sp2 < 1e-6 or not v.obstacles:
+            return None
+        first = None
+        for ox, oy in v.obstacles:
+            t = ((ox - v.bx) * v.vx + (oy - v.by) * v.vy) / sp2  # closest approach, seconds from now
+            if t <= 0.0 or t >= v.shot_in_s or (first is not None and t >= first[0]):
+                continue
+            px, py = v.bx + v.vx * t, v.by + v.vy * t
+            if math.hypot(px - ox, py - oy) < self.cfg.deflect_radius_m:
+                first = (t, px, py)
+        return None if first is None else (first[1], first[2])
 
     def _sweep(self, v: View) -> _Target:
         """A ball behind the keeper, not yet in: push it out along the goal line with the body's

@@ -120,6 +120,25 @@ def test_a_coming_shot_is_met_where_it_crosses_and_far_takes_over_when_it_turns_
     assert out.decision.situation == "far"
 
 
+def test_a_shot_that_meets_a_robot_on_its_way_is_met_from_the_bisector_at_that_robot():
+    ball, v = shot_at(0.6, from_x=0.0, from_y=-1.5, speed=5.0)
+    t_robot = 0.6  # the path passes a robot standing there, 0.3 m beside its line
+    ox, oy = ball[0] + v[0] * t_robot, ball[1] + v[1] * t_robot + 0.3
+    state = dataclasses.replace(ws(ball=ball, v=v), obstacles_xy_m=((ox, oy), (1.0, 2.0)))
+    hedged = planner().decide(state, T0)
+    plain = planner().decide(ws(ball=ball, v=v), T0)
+    off = planner(deflect_hedge=False).decide(state, T0)
+    assert hedged.decision.situation == plain.decision.situation == "shot"
+    met = (ball[0] + v[0] * t_robot, ball[1] + v[1] * t_robot)
+    assert hedged.drive.target_y_m == pytest.approx(LINE.bisector_y(*met, FIELD.half_goal_width_m), abs=0.02)
+    assert hedged.drive.mode == "fast" and abs(hedged.drive.target_y_m - plain.drive.target_y_m) > 0.15
+    assert off.drive.target_y_m == pytest.approx(plain.drive.target_y_m)
+    # a robot beside the path, behind the ball, or beyond the goal line is no deflector
+    for robot in ((ox, oy + 0.8), (ball[0] + 0.5, ball[1]), (FIELD.our_goal_line_x_m - 0.5, 0.9)):
+        out = planner().decide(dataclasses.replace(ws(ball=ball, v=v), obstacles_xy_m=(robot,)), T0)
+        assert out.drive.target_y_m == pytest.approx(plain.drive.target_y_m), robot
+
+
 def test_a_restarting_track_holds_the_shot_only_where_the_shots_ball_went_on():
     """A rebound or a deflection restarts the track where the ball was: the shot is held while
     the new track is too young to fit. A ball put down elsewhere (for the next shot, seen in the
