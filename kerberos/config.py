@@ -46,6 +46,7 @@ class VisionConfig:
     fisheye_min_area_px: int = 3
     stereo_min_roundness: float = 45.0
     fisheye_min_roundness: float = 40.0
+    fisheye_robots: bool = True  # the fisheye also finds the other robots (black), for the RPS and planner
     ring_slots: int = 4
     frame_rate_hz: float = 25.0  # the cameras' (seed 4.3.5: 25 Hz), set on real cameras at open
     stereo_calibration: str = ""  # `kerberos calibrate stereo` file; empty: the nominal rig of RobotConfig

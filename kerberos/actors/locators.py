@@ -102,6 +102,7 @@ class FisheyeLocator(Actor):
         self.core = FisheyeBallLocator(c.robot, c.field, table,
                                        min_area_px=c.vision.fisheye_min_area_px,
                                        min_roundness=c.vision.fisheye_min_roundness,
+                                       robots=c.vision.fisheye_robots,
                                        calibration=load_fisheye_calibration(cal) if cal else None)
         self.reader = RingReader(ctx.bus.robot)
 
