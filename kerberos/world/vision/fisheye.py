@@ -134,10 +134,9 @@ def robot_footprints(dark: np.ndarray, floor_xy_m: np.ndarray, floor_range_m: np
     already masked out); ``floor_xy_m`` (H, W, 2) and ``floor_range_m`` (H, W): where each
     pixel's ray meets the floor (z = 0) and how far that is (inf: no floor). Seen from above,
     a robot's lowest, nearest edge is the pixel of its blob with the nearest floor point; its
-    centre lies ``half_size_m`` further along that bearing. The marker band splits a robot
-    into blobs one above the other, and the part above it maps to floor far behind the robot:
-    a blob within ``merge_m`` of a nearer robot, or behind it inside the bearings its width
-    spans seen from here (where it hides the floor anyway), is that robot.
+    centre lies ``half_size_m`` further along that bearing. A blob within ``merge_m`` of a
+    nearer one is the same robot (``dark`` should hold the marker band too: the part above it
+    maps to floor far behind the robot).
     """
     n, labels, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(
         np.ascontiguousarray(dark, dtype=np.uint8), 8, cv2.CV_32S, cv2.CCL_BBDT)
@@ -152,10 +151,8 @@ def robot_footprints(dark: np.ndarray, floor_xy_m: np.ndarray, floor_range_m: np
         px, py = (float(c) for c in floor_xy_m[y + j // w, x + j % w])
         found.append((r, px * (r + half_size_m) / r, py * (r + half_size_m) / r))
     found.sort()
-    kept: list[tuple[float, float, float, float]] = []  # x, y, bearing, half the bearings it spans
-    for r, cx, cy in found:
-        bearing = math.atan2(cy, cx)
-        if all(math.hypot(cx - kx, cy - ky) > merge_m and abs(math.remainder(bearing - kb, 2 * math.pi)) > kw
-               for kx, ky, kb, kw in kept):
-            kept.append((cx, cy, bearing, math.atan2(merge_m, r)))
-    return tuple((x, y) for x, y, _, _ in kept[:max_robots])
+    kept: list[tuple[float, float]] = []
+    for _, cx, cy in found:
+        if all(math.hypot(cx - kx, cy - ky) > merge_m for kx, ky in kept):
+            kept.append((cx, cy))
+    return tuple(kept[:max_robots])

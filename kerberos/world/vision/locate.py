@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import cv2
 import numpy as np
 
 from kerberos.world.field import Color, FieldConfig
@@ -22,6 +23,9 @@ from kerberos.world.vision.calibration import StereoCalibration
 from kerberos.world.vision.candidates import BallClassifier, BallFinder
 from kerberos.world.vision.colors import ColorTable, mask_from_lut
 from kerberos.world.vision.fisheye_calib import FisheyeCalibration
+
+
+_OPEN_KERNEL = np.ones((3, 3), np.uint8)
 
 
 def not_seen(source: str, t_ns: int, seq: int, bearing_rad: float = 0.0, area_px: int = 0,
@@ -181,7 +185,14 @@ class FisheyeBallLocator:
         (p5-p95), blobs of drawn discs half a pixel larger; a ball 0.2 m above rolling height is
         11-13 % larger, 0.35 m above 27 %. ``size_rel_sigma``: that distance's error, relative
         (rendered balls 0.25-0.6 m high: 0.5-2.4 % at p95), to which a quarter pixel of the
-        radius is added (a segmentation that draws the ball half a pixel large)."""
+        radius is added (a segmentation that draws the ball half a pixel large).
+
+        ``robots``: also find the other robots in the frame (``fe.robot_footprints``): black and
+        marker-coloured (``robot_table``'s BLACK, CYAN, MAGENTA; the HSV table's by default, since a
+        table calibrated for the ball need not know them) blobs of ``robot_min_area_px`` or more
+        after an opening, whose floor lies within ``robot_range_m``, not seeing the own body (its
+        top face grown by ``robot_body_margin_m``); a robot's centre ``robot_half_size_m`` (half the
+        rules' 45 cm side) behind its nearest edge."""
         self.robot, self.field = robot, field
         # a calibrated OpenCV model and pose, or the drawing's; the seed's polar model
         # replaces only the last step (pixel -> floor point), masks come from the model
@@ -208,7 +219,10 @@ class FisheyeBallLocator:
         self.robots = robots
         self._robot_args = (robot_min_area_px, robot_half_size_m, robot_merge_m)
         if robots:
-            self._dark_lut = (robot_table or ColorTable.from_hsv()).color_lut(Color.BLACK)
+            # a robot is black with its team's marker band around it: both, so that the band does
+            # not split it into two blobs (the part above the band maps to floor far behind it)
+            t = robot_table or ColorTable.from_hsv()
+            self._dark_lut = np.maximum.reduce([t.color_lut(c) for c in (Color.BLACK, Color.CYAN, Color.MAGENTA)])
             floor, on_floor = fe.ground_points(rays, origin, 0.0, robot_range_m)
             # the own body, seen from above the lens: a ray that meets the body's top face within
             # its footprint (grown by the margin) sees the body, never the floor beyond
@@ -244,6 +258,9 @@ class FisheyeBallLocator:
         if not self.robots:
             return ()
         dark = mask_from_lut(self._dark_lut, img) & self._robot_valid
+        # a robot is a solid blob; the sensor's noise in the black around the lens circle (which a
+        # calibrated model may place inside it) is specks, which the opening takes out
+        dark = cv2.morphologyEx(dark, cv2.MORPH_OPEN, _OPEN_KERNEL)
         return fe.robot_footprints(dark, self._floor_xy, self._floor_range, *self._robot_args, max_robots=8)
 
     def locate(self, img: np.ndarray, t_ns: int, seq: int) -> BallObservation:
