@@ -17,6 +17,7 @@ Every frame with the ball wholly in view counts (``kerberos.sim.vision_stats``).
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
@@ -53,7 +54,8 @@ class _Bench:
             classifier=ds.load_ball_classifier(v.ball_classifier) if v.ball_classifier else None)
         self.fisheye = FisheyeBallLocator(
             c.robot, c.field, table, min_area_px=v.fisheye_min_area_px, min_roundness=v.fisheye_min_roundness,
-            calibration=ds.load_fisheye_calibration(v.fisheye_calibration) if v.fisheye_calibration else None)
+            calibration=ds.load_fisheye_calibration(v.fisheye_calibration) if v.fisheye_calibration else None,
+            robots=v.fisheye_robots)
         self.period = v.frame_period_ns
         self.stamp = self.body.clocks.make_stamper()
         self.rng = np.random.default_rng([c.sim.seed, 55])
@@ -209,6 +211,61 @@ class _Bench:
                 self.fisheye_frame(q, v)
 
 
+    def robot_set(self, n: int, progress=None) -> dict:
+        """Other robots (1-3 a frame, 0.8-6 m from the keeper, any heading, either team's marker)
+        in ``n`` fisheye frames: found (a reported centre within ``ROBOT_HIT_M``) by distance band,
+        the error of the nearest report, false reports (on the field, near no robot) per frame."""
+        from kerberos.sim.scene import RobotBox
+        from kerberos.world.field import Color
+
+        if not self.fisheye.robots:
+            return {}
+        f, rf = self.cfg.field, self.cfg.field.ball_radius_m
+        bands = {name: [0, 0] for name in ROBOT_BANDS}
+        errors, false, frame_s = [], 0, []
+        for i in range(n):
+            if progress:
+                progress(i, n, "robots")
+            boxes: list[RobotBox] = []
+            for _ in range(int(self.rng.integers(1, 4))):
+                for _try in range(100):
+                    d = self.rng.uniform(0.8, 6.0)
+                    b = self.rng.uniform(-math.pi, math.pi)
+                    x, y, _ = g.apply(self.T_field_robot, np.array([d * math.cos(b), d * math.sin(b), 0.0]))
+                    if (abs(x) < f.half_length_m - 0.3 and abs(y) < f.half_width_m - 0.3
+                            and all(math.hypot(x - o.x_m, y - o.y_m) > 0.8 for o in boxes)):
+                        boxes.append(RobotBox(float(x), float(y), float(self.rng.uniform(-math.pi, math.pi)),
+                                              marker=Color.CYAN if self.rng.random() < 0.5 else Color.MAGENTA))
+                        break
+            ball = (float(self.rng.uniform(-2.0, 2.0)), float(self.rng.uniform(-2.5, 2.5)), rf)
+            self.renderer.render_fisheye(Scene(ball, (0.0, 0.0, 0.0), self.pose, tuple(boxes)), self.F)
+            t0 = time.perf_counter()
+            local = self.fisheye.robot_positions(self.F)
+            frame_s.append(time.perf_counter() - t0)
+            found = [p for p in (g.apply(self.T_field_robot, np.array([x, y, 0.0]))[:2] for x, y in local)
+                     if abs(p[0]) <= f.half_length_m and abs(p[1]) <= f.half_width_m]  # as the RPS keeps them
+            for o in boxes:
+                d = math.hypot(o.x_m - self.pose[0], o.y_m - self.pose[1])
+                near = min((math.hypot(p[0] - o.x_m, p[1] - o.y_m) for p in found), default=math.inf)
+                band = next(name for name, (lo, hi) in ROBOT_BANDS.items() if lo <= d < hi)
+                bands[band][1] += 1
+                if near <= ROBOT_HIT_M:
+                    bands[band][0] += 1
+                    errors.append(near)
+            false += sum(all(math.hypot(p[0] - o.x_m, p[1] - o.y_m) > ROBOT_HIT_M for o in boxes) for p in found)
+        total = sum(v[1] for v in bands.values())
+        return {"frames": n, "robots": total, "detection_rate": sum(v[0] for v in bands.values()) / max(1, total),
+                "by_band": {k: {"robots": v[1], "detection_rate": v[0] / max(1, v[1])} for k, v in bands.items()},
+                "error_m_p50": float(np.percentile(errors, 50)) if errors else None,
+                "error_m_p95": float(np.percentile(errors, 95)) if errors else None,
+                "false_per_frame": false / max(1, n),
+                "ms_per_frame_p50": 1e3 * float(np.median(frame_s)) if frame_s else None}
+
+
+ROBOT_BANDS = {"0.8-2": (0.8, 2.0), "2-4": (2.0, 4.0), "4-6": (4.0, 6.01)}
+ROBOT_HIT_M = 0.3  # a reported centre this near a robot's found it (its footprint is 0.45 m a side)
+
+
 def _unit(a: float) -> tuple[float, float]:
     return math.cos(a), math.sin(a)
 
@@ -229,6 +286,7 @@ def run(cfg, n_static: int = 150, n_moving: int = 40, progress=None) -> dict:
     b.static_stereo(n_static, progress)
     b.moving_stereo(n_moving, progress)
     b.fisheye_sets(n_static, n_moving, progress)
+    robots = b.robot_set(max(20, n_static // 3), progress)
     s = {k: v.summary() for k, v in b.stats.items()}
     st, fe = s["stereo"], s["fisheye"]
     flat = {"stereo.static.error_rel_p95": st["static"]["error_rel_p95"],
@@ -242,7 +300,9 @@ def run(cfg, n_static: int = 150, n_moving: int = 40, progress=None) -> dict:
     return {"sim": {"tolerances": cfg.sim.tolerances, "robot_seed": cfg.sim.robot_seed, "seed": cfg.sim.seed,
                     "stereo_calibration": cfg.vision.stereo_calibration,
                     "fisheye_calibration": cfg.vision.fisheye_calibration, "color_table": cfg.vision.color_table,
-                    "stereo": st, "fisheye": fe, "fisheye_air": s["fisheye_air"]}, **flat,
+                    "stereo": st, "fisheye": fe, "fisheye_air": s["fisheye_air"], "robots": robots}, **flat,
+            "fisheye.robots.detection_rate": robots.get("detection_rate"),
+            "fisheye.robots.false_per_frame": robots.get("false_per_frame"),
             "_points": {k: v.points() for k, v in b.stats.items()}}
 
 
@@ -260,6 +320,12 @@ def format_result(r: dict) -> str:
              f"fisheye calibration {s['fisheye_calibration'] or '-'}, colour table {s['color_table'] or 'HSV'}"]
     rows = (format_lines("stereo", s["stereo"]) + format_lines("fisheye", s["fisheye"])
             + format_lines("fisheye_air", s["fisheye_air"]))
+    rb = s.get("robots") or {}
+    if rb:
+        bands = ", ".join(f"{k} m {v['detection_rate']:.1%} of {v['robots']}" for k, v in rb["by_band"].items())
+        rows.append(("fisheye robots", f"{rb['detection_rate']:.1%} of {rb['robots']} found ({bands}); centre error "
+                     f"p50 {rb['error_m_p50'] or 0:.3f} m, p95 {rb['error_m_p95'] or 0:.3f} m; false "
+                     f"{rb['false_per_frame']:.3f} per frame; {rb['ms_per_frame_p50'] or 0:.2f} ms per frame"))
     width = max(len(k) for k, _ in rows)
     lines += [f"{k:<{width}}  {v}" for k, v in rows]
     for key, (op, target) in TARGETS.items():

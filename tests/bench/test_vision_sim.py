@@ -20,3 +20,7 @@ def test_bench_vision_sim_writes_the_keys_and_a_picture(tmp_path):
     assert st["eligible_frames"] == st["fixes"] + sum(st["misses"].values()) and doc["stereo.detection_rate"] > 0.8
     assert doc["stereo.static.error_rel_p95"] < 0.1 and doc["fisheye.bearing_err_p95_deg"] < 2.0
     assert png.stat().st_size > 1000
+    rb = doc["sim"]["robots"]  # the other robots in 20 fisheye frames
+    assert rb["frames"] == 20 and rb["robots"] >= 20 and sum(b["robots"] for b in rb["by_band"].values()) == rb["robots"]
+    assert doc["fisheye.robots.detection_rate"] > 0.8 and doc["fisheye.robots.false_per_frame"] < 0.5
+    assert rb["error_m_p95"] < 0.3
