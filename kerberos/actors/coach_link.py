@@ -81,7 +81,7 @@ class CoachLink(Actor):
             kicks_fired=kick.kicks_fired if kick else 0,
             phase=game.phase, our_score=game.our_score, their_score=game.their_score,
             coach_session=game.coach_session, acked_seq=game.acked_seq, applied=game.applied,
-            actors_running=running, actors_total=len(self.health))
+            actors_running=running, actors_total=len(self.health), obstacles_xy_m=w.obstacles_xy_m if w else ())
 
     def close(self) -> None:
         if self.reader is not None:

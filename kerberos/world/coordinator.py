@@ -300,6 +300,7 @@ class Coordinator:
             "ball": {"valid": v.ball_valid, "source": v.ball_source, "xyz": [v.ball_x_m, v.ball_y_m, v.ball_z_m],
                      "v": [v.ball_vx_mps, v.ball_vy_mps], "age_s": round(v.ball_age_s + heard_s, 2)},
             "target": [v.target_x_m, v.target_y_m], "intercept_t_s": v.intercept_t_s, "situation": v.situation,
+            "obstacles": [list(p) for p in v.obstacles_xy_m],
             "wheels_mps": [v.left_mps, v.right_mps], "kicks_fired": v.kicks_fired,
             "phase": v.phase, "score": [v.our_score, v.their_score],
             "actors": {"running": v.actors_running, "total": v.actors_total,

@@ -432,6 +432,7 @@ class RobotView:
     applied: int = rng(0, ID)
     actors_running: int = rng(0, 64)
     actors_total: int = rng(0, 64)
+    obstacles_xy_m: tuple[tuple[float, float], ...] = points(8)  # other robots its fisheye sees (field)
 
 
 @dataclass(frozen=True, slots=True)

@@ -109,3 +109,9 @@ def test_each_robot_gets_the_freshest_ball_another_robot_sees():
     # a ball k1 only has from the network is not sent on as k1's sighting
     c.on_view(dataclasses.replace(view("k1", seq=2, ball=(1.0, 2.0)), ball_source="network"), 200 * MS)
     assert dict(c.team_balls(200 * MS))["k2"].from_robot == "k3"
+
+
+def test_the_robots_a_keeper_sees_are_in_the_snapshot():
+    c = Coordinator(CoordinatorConfig(), session=9)
+    c.on_view(dataclasses.replace(view(), obstacles_xy_m=((-3.0, 0.5), (-1.2, -1.4))), 10 * MS)
+    assert c.snapshot(20 * MS)["robots"][0]["obstacles"] == [[-3.0, 0.5], [-1.2, -1.4]]
