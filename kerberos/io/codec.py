@@ -112,56 +112,54 @@ def _as_points(v) -> tuple:
     return tuple((float(x), float(y)) for x, y in v)
 
 
-def _points_checker(cls_name: str, meta):
+def _pairs_checker(cls_name: str, meta, array: str, entry: str, many: str, item):
+    """A checker of an array of at most ``meta["max_entries"]`` pairs, each checked by
+    ``item(where, a, b, lo, hi)``; ``array``, ``entry``, ``many`` name them in the errors."""
     lo, hi = meta["range"]
     most = meta["max_entries"]
 
     def check(name: str, v):
         where = f"{cls_name}.{name}"
         if not isinstance(v, (tuple, list)):
-            raise DecodeError(f"{where}: expected an array of [x, y] points, got {type(v).__name__}")
+            raise DecodeError(f"{where}: expected an array of {array}, got {type(v).__name__}")
         if len(v) > most:
-            raise DecodeError(f"{where}: more than {most} points")
+            raise DecodeError(f"{where}: more than {most} {many}")
         out = []
-        for item in v:
-            if not isinstance(item, (tuple, list)) or len(item) != 2:
-                raise DecodeError(f"{where}: an entry is not an [x, y] point")
-            for c in item:
-                if isinstance(c, bool) or not isinstance(c, (int, float)) or not math.isfinite(c) or not lo <= c <= hi:
-                    raise DecodeError(f"{where}: {c!r} is not a finite number within [{lo:g}, {hi:g}]")
-            out.append((float(item[0]), float(item[1])))
+        for pair in v:
+            if not isinstance(pair, (tuple, list)) or len(pair) != 2:
+                raise DecodeError(f"{where}: an entry is not {entry}")
+            out.append(item(where, *pair, lo, hi))
         return tuple(out)
 
     return check
+
+
+def _number(where: str, x, lo: float, hi: float) -> float:
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or not lo <= x <= hi:
+        raise DecodeError(f"{where}: {x!r} is not a finite number within [{lo:g}, {hi:g}]")
+    return float(x)
+
+
+def _point(where: str, x, y, lo: float, hi: float) -> tuple[float, float]:
+    return _number(where, x, lo, hi), _number(where, y, lo, hi)
+
+
+def _points_checker(cls_name: str, meta):
+    return _pairs_checker(cls_name, meta, "[x, y] points", "an [x, y] point", "points", _point)
 
 
 _NAME_MAX = 32
 _NAME = re.compile(r"^[a-z0-9_]+$")
 
 
+def _figure(where: str, k, x, lo: float, hi: float) -> tuple[str, float]:
+    if not isinstance(k, str) or len(k) > _NAME_MAX or not _NAME.match(k):
+        raise DecodeError(f"{where}: {k!r} is not a lower_snake_case name of at most {_NAME_MAX}")
+    return k, _number(f"{where}.{k}", x, lo, hi)
+
+
 def _named_checker(cls_name: str, meta):
-    lo, hi = meta["range"]
-    most = meta["max_entries"]
-
-    def check(name: str, v):
-        where = f"{cls_name}.{name}"
-        if not isinstance(v, (tuple, list)):
-            raise DecodeError(f"{where}: expected an array of [name, value] pairs, got {type(v).__name__}")
-        if len(v) > most:
-            raise DecodeError(f"{where}: more than {most} entries")
-        out = []
-        for item in v:
-            if not isinstance(item, (tuple, list)) or len(item) != 2:
-                raise DecodeError(f"{where}: an entry is not a [name, value] pair")
-            k, x = item
-            if not isinstance(k, str) or len(k) > _NAME_MAX or not _NAME.match(k):
-                raise DecodeError(f"{where}: {k!r} is not a lower_snake_case name of at most {_NAME_MAX}")
-            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or not lo <= x <= hi:
-                raise DecodeError(f"{where}.{k}: {x!r} is not a finite number within [{lo:g}, {hi:g}]")
-            out.append((k, float(x)))
-        return tuple(out)
-
-    return check
+    return _pairs_checker(cls_name, meta, "[name, value] pairs", "a [name, value] pair", "entries", _figure)
 
 
 def _checker(cls_name: str, t: type, meta):
