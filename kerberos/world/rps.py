@@ -244,21 +244,24 @@ class RPS:
 
     def _to_global(self, msg: BallObservation) -> tuple[float, float, float]:
         """Robot-local to field coordinates with the keeper's pose at capture time."""
-        x0, y0, th = self.me.pose_at(msg.t_ns)
-        c, s = math.cos(th), math.sin(th)
         # the fisheye's floor fixes are at rolling height (seed 4.4.2); a ball in the air it
         # places by its size, with the height that gives
-        z = max(msg.z_m, self.field.ball_radius_m)
-        return x0 + c * msg.x_m - s * msg.y_m, y0 + s * msg.x_m + c * msg.y_m, z
+        return (*self._field_xy(self.me.pose_at(msg.t_ns), msg.x_m, msg.y_m), max(msg.z_m, self.field.ball_radius_m))
+
+    @staticmethod
+    def _field_xy(pose: tuple[float, float, float], x_m: float, y_m: float) -> tuple[float, float]:
+        """A robot-local floor point in field coordinates, the keeper at ``pose``."""
+        x0, y0, th = pose
+        c, s = math.cos(th), math.sin(th)
+        return x0 + c * x_m - s * y_m, y0 + s * x_m + c * y_m
 
     def _on_field(self, t_ns: int, local_xy: tuple) -> tuple[tuple[float, float], ...]:
         """Robot-local points of a frame in field coordinates, those beyond the lines left out."""
         if not local_xy:
             return ()
-        x0, y0, th = self.me.pose_at(t_ns)
-        c, s = math.cos(th), math.sin(th)
+        pose = self.me.pose_at(t_ns)
         hx, hy = self.field.half_length_m, self.field.half_width_m
-        pts = ((x0 + c * x - s * y, y0 + s * x + c * y) for x, y in local_xy)
+        pts = (self._field_xy(pose, x, y) for x, y in local_xy)
         return tuple((_clamp(x, _POS_LIMIT), _clamp(y, _POS_LIMIT)) for x, y in pts if abs(x) <= hx and abs(y) <= hy)
 
     def _obstacles_now(self, now_ns: int) -> tuple[tuple[float, float], ...]:

@@ -138,7 +138,7 @@ def robot_footprints(dark: np.ndarray, floor_xy_m: np.ndarray, floor_range_m: np
     nearer one is the same robot (``dark`` should hold the marker band too: the part above it
     maps to floor far behind the robot).
     """
-    n, labels, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(
+    _, labels, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(
         np.ascontiguousarray(dark, dtype=np.uint8), 8, cv2.CV_32S, cv2.CCL_BBDT)
     found = []
     for i in np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] >= max(1, min_area_px)) + 1:
