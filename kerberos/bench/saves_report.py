@@ -38,10 +38,19 @@ def _stack_extras(rows: list[dict]) -> dict:
         return {"kicks_fired": sum(r.get("kicks_fired", 0) for r in rows)}
     worst = {k: max(r["sign_changes_per_s"][k] for r in rows) for k in rows[0]["sign_changes_per_s"]}
     over = {k: [r["index"] for r in rows if r["sign_changes_per_s"][k] > MAX_SIGN_CHANGES_PER_S] for k in worst}
+    # the same from the ball's placing on, the stack still on the last shot's ball at first
+    whole = [r.get("sign_changes_per_s_whole_staging") or {} for r in rows]
+    worst_whole = {k: max(w.get(k, 0) for w in whole) for k in (whole[0] if whole else {})}
+    over_whole = {k: [r["index"] for r, w in zip(rows, whole) if w.get(k, 0) > MAX_SIGN_CHANGES_PER_S]
+                  for k in worst_whole}
+    seen = sorted(r["placed_seen_s"] for r in rows if r.get("placed_seen_s") is not None)
     return {"kicks_fired": sum(r["kicks_fired"] for r in rows), "kicks_hit": sum(r["kicks_hit"] for r in rows),
             "kicks_on_stuck_ball": sum(r["kicks_on_stuck_ball"] for r in rows),
             "stuck_balls": sum(r["stuck_s"] > 0 for r in rows),
             "sign_changes_per_s_max": worst, "stagings_over_limit": over,
+            "sign_changes_per_s_max_whole_staging": worst_whole, "stagings_over_limit_whole_staging": over_whole,
+            "placed_ball_seen_s": {"p50": float(np.percentile(seen, 50, method="inverted_cdf")) if seen else None,
+                                   "max": seen[-1] if seen else None, "never": len(rows) - len(seen)},
             "staged_s_mean": round(sum(r["staged_s"] for r in rows) / len(rows), 3),
             "odometry_error_m_max": max((r.get("odometry_error_m", 0.0) for r in rows), default=0.0),
             "odometry_error_m_last": rows[-1].get("odometry_error_m"),
@@ -157,7 +166,10 @@ def format_table(s: dict) -> str:
         if "kicks_hit" in k:
             extra = (f"; kicks fired {k['kicks_fired']}, plates that met the ball {k['kicks_hit']}, on a stuck ball "
                      f"{k['kicks_on_stuck_ball']} ({k['stuck_balls']} stuck); sign changes per s on a still ball, "
-                     f"worst: {k['sign_changes_per_s_max']}; staging {k['staged_s_mean']} s; odometry error "
+                     f"worst: {k['sign_changes_per_s_max']} (from the placing on, the stack still on the last "
+                     f"shot's ball at first: {k['sign_changes_per_s_max_whole_staging']}); the stack had the placed "
+                     f"ball after p50 {k['placed_ball_seen_s']['p50']} s, max {k['placed_ball_seen_s']['max']} s, "
+                     f"never {k['placed_ball_seen_s']['never']}; staging {k['staged_s_mean']} s; odometry error "
                      f"max {k['odometry_error_m_max']} m / {k['odometry_error_deg_max']} deg, at the end "
                      f"{k['odometry_error_m_last']} m")
             rx = k.get("reaction", {})

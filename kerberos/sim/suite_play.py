@@ -7,7 +7,9 @@ Like ``MatchPlay`` (the cameras' schedule, the lockstep barrier), with three dif
   ``STAGE_MAX_S``): every shot starts from where the keeper puts itself for that ball, not
   from wherever the last shot left it. The kickers' tank is filled again (each shot is a
   trial of its own). A ball that is not moving is where oscillation shows: the sign
-  changes of the keeper's target, motion, heading and head are counted here;
+  changes of the keeper's target, motion, heading and head are counted here, from the first
+  world state in which the stack has the placed ball (``on_placed_ball``: before it the stack
+  is still on the last shot's ball, which it sees moving), and over the whole staging beside;
 - the suite's shots: robots standing for one shot, a dribbler (``kerberos.sim.replay``);
 - a shot ends as soon as its outcome is certain: besides the referee's rules, once the
   keeper has touched the ball and it moves away and would not score even without a keeper
@@ -34,6 +36,7 @@ STILL_RADPS = 0.1
 # dead bands of the sign-change counts: smaller changes have no sign
 # (the target: a keeper this near its target does not move, the drive's resume_m)
 DEAD_BANDS = {"target": 0.04, "motion": 0.02, "heading": math.radians(1.0), "pan": math.radians(0.5)}
+WHOLE_STAGING_KEYS = ("target", "heading")  # also counted from the placing on (the stack not yet on the ball)
 
 
 class SignWatch:
@@ -59,6 +62,16 @@ class SignWatch:
                 j += 1
             best = max(best, i - j + 1)
         return best
+
+
+def on_placed_ball(ws, placed_ns: int) -> bool:
+    """Has the stack, in world state ``ws``, the ball placed at ``placed_ns`` (a staging)? A state
+    about a frame captured after the placing whose ball is not moving, or lies on a track begun
+    after it. Until then the stack follows the last shot's ball, moving, and a target that moves
+    with it is no oscillation on a still ball (in a match a ball is not carried off in no time)."""
+    if not ws.ball_valid or ws.t_ns < placed_ns:
+        return False
+    return not ws.ball_moving or ws.t_ns - int(ws.ball_track_age_s * 1e9) >= placed_ns
 
 
 class Reaction:
@@ -109,7 +122,10 @@ class SuitePlay(MatchPlay):
         stage = await self._stage(shot)
         rec, stats = await self._shot(index, shot)
         odo = {k: stage.pop(k) for k in ("odometry_error_m", "odometry_error_deg") if k in stage}
-        self.shot_stats[shot.index] = {**stats, **odo, "staged_s": stage.pop("staged_s"), "sign_changes_per_s": stage}
+        whole = {k: stage.pop(f"whole_{k}") for k in WHOLE_STAGING_KEYS}
+        self.shot_stats[shot.index] = {**stats, **odo, "staged_s": stage.pop("staged_s"),
+                                       "placed_seen_s": stage.pop("placed_seen_s"), "sign_changes_per_s": stage,
+                                       "sign_changes_per_s_whole_staging": whole}
         return rec
 
     async def _stage(self, shot) -> dict:
@@ -118,34 +134,48 @@ class SuitePlay(MatchPlay):
             w.stage(shot.spot_m, shot.heading_rad, shot.robots)
             keeper.refill_tank()
             t0 = w.t_ns
+        # counted from when the stack has the placed ball, and over the whole staging
         watches = {k: SignWatch(v) for k, v in DEAD_BANDS.items()}
-        still_since, last_pan, t = None, None, t0
+        whole = {k: SignWatch(DEAD_BANDS[k]) for k in WHOLE_STAGING_KEYS}
+        still_since, last_pan, t, last, taken_ns = None, None, t0, None, None
         while True:
             await self._next_capture()
+            while len(self._states):
+                last = (await self._states.get())[2]
+                if taken_ns is None and on_placed_ball(last, t0):
+                    taken_ns = last.t_ns
             with lock:
                 t, (x, y, th), (vx, vy, om) = w.t_ns, keeper.pose(), keeper.velocity()
                 wheels = keeper.wheel_speeds_mps()
             d = self.traffic.last_decision
+            on = taken_ns is not None and (d is None or d.t_ns >= taken_ns)
+            heading = wrap_angle(th - math.pi / 2)
             if d is not None:
-                watches["target"].add(t, d.target_y_m - y)
-                if last_pan is not None:
-                    watches["pan"].add(t, d.pan_target_rad - last_pan)
-                last_pan = d.pan_target_rad
-            watches["motion"].add(t, 0.5 * (wheels[0] + wheels[1]))
-            watches["heading"].add(t, wrap_angle(th - math.pi / 2))
+                whole["target"].add(t, d.target_y_m - y)
+                if on:
+                    watches["target"].add(t, d.target_y_m - y)
+                    if last_pan is not None:
+                        watches["pan"].add(t, d.pan_target_rad - last_pan)
+                    last_pan = d.pan_target_rad
+            whole["heading"].add(t, heading)
+            if on:
+                watches["motion"].add(t, 0.5 * (wheels[0] + wheels[1]))
+                watches["heading"].add(t, heading)
             still = math.hypot(vx, vy) < STILL_MPS and abs(om) < STILL_RADPS
             still_since = (still_since or t) if still else None
             age = (t - t0) / 1e9
             if age >= STAGE_MAX_S or (age >= STAGE_MIN_S and still_since and (t - still_since) / 1e9 >= STILL_S):
                 break
-        return {**{k: v.most_in_a_second() for k, v in watches.items()}, "staged_s": round((t - t0) / 1e9, 3),
-                **await self._odometry_error(x, y, th)}
-
-    async def _odometry_error(self, x: float, y: float, th: float) -> dict:
-        """How far the stack's keeper is from where it thinks it is (odometry drifts, 7.1)."""
-        last = None
         while len(self._states):
             last = (await self._states.get())[2]
+        return {**{k: v.most_in_a_second() for k, v in watches.items()},
+                **{f"whole_{k}": v.most_in_a_second() for k, v in whole.items()},
+                "placed_seen_s": None if taken_ns is None else round((taken_ns - t0) / 1e9, 3),
+                "staged_s": round((t - t0) / 1e9, 3), **self._odometry_error(last, x, y, th)}
+
+    @staticmethod
+    def _odometry_error(last, x: float, y: float, th: float) -> dict:
+        """How far the stack's keeper (its last world state) is from where it is (odometry drifts, 7.1)."""
         if last is None:
             return {}
         return {"odometry_error_m": round(math.hypot(last.self_x_m - x, last.self_y_m - y), 4),
