@@ -50,7 +50,8 @@ def _stack_extras(rows: list[dict]) -> dict:
             "sign_changes_per_s_max": worst, "stagings_over_limit": over,
             "sign_changes_per_s_max_whole_staging": worst_whole, "stagings_over_limit_whole_staging": over_whole,
             "placed_ball_seen_s": {"p50": float(np.percentile(seen, 50, method="inverted_cdf")) if seen else None,
-                                   "max": seen[-1] if seen else None, "never": len(rows) - len(seen)},
+                                   "max": seen[-1] if seen else None,
+                                   "never": [r["index"] for r in rows if r.get("placed_seen_s") is None]},
             "staged_s_mean": round(sum(r["staged_s"] for r in rows) / len(rows), 3),
             "odometry_error_m_max": max((r.get("odometry_error_m", 0.0) for r in rows), default=0.0),
             "odometry_error_m_last": rows[-1].get("odometry_error_m"),
@@ -169,7 +170,7 @@ def format_table(s: dict) -> str:
                      f"worst: {k['sign_changes_per_s_max']} (from the placing on, the stack still on the last "
                      f"shot's ball at first: {k['sign_changes_per_s_max_whole_staging']}); the stack had the placed "
                      f"ball after p50 {k['placed_ball_seen_s']['p50']} s, max {k['placed_ball_seen_s']['max']} s, "
-                     f"never {k['placed_ball_seen_s']['never']}; staging {k['staged_s_mean']} s; odometry error "
+                     f"never in {k['placed_ball_seen_s']['never'] or 'none'}; staging {k['staged_s_mean']} s; odometry error "
                      f"max {k['odometry_error_m_max']} m / {k['odometry_error_deg_max']} deg, at the end "
                      f"{k['odometry_error_m_last']} m")
             rx = k.get("reaction", {})

@@ -29,6 +29,12 @@ def test_the_bench_plays_every_keeper_and_writes_table_json_and_pictures(tmp_pat
     stack = doc["keepers"]["project"]
     assert stack["lockstep_timeouts"] == 0 and "sign_changes_per_s_max" in stack
     assert stack["kicks_on_stuck_ball"] == 0 and doc["done_when"]["project_over_oracle"] is not None
+    # counted from when the stack had the placed ball (soon: its cameras see it at once), and over
+    # the whole staging, which holds at least as many changes
+    seen = stack["placed_ball_seen_s"]
+    assert seen["never"] == [] and 0.0 <= seen["p50"] <= seen["max"] < 1.0
+    whole = stack["sign_changes_per_s_max_whole_staging"]
+    assert all(whole[k] >= stack["sign_changes_per_s_max"][k] for k in whole)
     # how soon after each shot the stack saw the ball move and sent the keeper (the hall's time)
     moving = stack["reaction"]["moving_s"]
     assert moving["n"] + moving["none"] == stack["on_target"] and moving["n"] >= 1
