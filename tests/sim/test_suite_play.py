@@ -8,7 +8,7 @@ from tests.world.test_planner import ws
 PLACED_NS = 10_000_000_000
 
 
-def _state(t_s: float, moving: bool, track_age_s: float, valid: bool = True) :
+def _state(t_s: float, moving: bool, track_age_s: float, valid: bool = True):
     state = ws(t_ns=int(t_s * 1e9), ball=(1.0, 0.5) if valid else None, moving=moving)
     return dataclasses.replace(state, ball_track_age_s=track_age_s)
 
