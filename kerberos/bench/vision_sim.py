@@ -25,15 +25,18 @@ from kerberos.io import datasets as ds
 from kerberos.sim.keeper import SimKeeper
 from kerberos.sim.light import Light
 from kerberos.sim.render import Renderer
-from kerberos.sim.scene import Scene
+from kerberos.sim.scene import RobotBox, Scene
 from kerberos.sim.tolerances import TrueRobot
 from kerberos.sim.vision_stats import MAX_RANGE_M, CameraStats, bearing_error_deg
 from kerberos.world import geometry as g
+from kerberos.world.field import Color
 from kerberos.world.planner import base_pose
 from kerberos.world.vision.colors import ColorTable
 from kerberos.world.vision.locate import FisheyeBallLocator, StereoBallLocator
 
 GRAVITY = 9.81
+ROBOT_BANDS = {"0.8-2": (0.8, 2.0), "2-4": (2.0, 4.0), "4-6": (4.0, 6.01)}
+ROBOT_HIT_M = 0.3  # a reported centre this near a robot's found it (its footprint is 0.45 m a side)
 
 
 class _Bench:
@@ -210,14 +213,10 @@ class _Bench:
                     break
                 self.fisheye_frame(q, v)
 
-
     def robot_set(self, n: int, progress=None) -> dict:
         """Other robots (1-3 a frame, 0.8-6 m from the keeper, any heading, either team's marker)
         in ``n`` fisheye frames: found (a reported centre within ``ROBOT_HIT_M``) by distance band,
         the error of the nearest report, false reports (on the field, near no robot) per frame."""
-        from kerberos.sim.scene import RobotBox
-        from kerberos.world.field import Color
-
         if not self.fisheye.robots:
             return {}
         f, rf = self.cfg.field, self.cfg.field.ball_radius_m
@@ -260,10 +259,6 @@ class _Bench:
                 "error_m_p95": float(np.percentile(errors, 95)) if errors else None,
                 "false_per_frame": false / max(1, n),
                 "ms_per_frame_p50": 1e3 * float(np.median(frame_s)) if frame_s else None}
-
-
-ROBOT_BANDS = {"0.8-2": (0.8, 2.0), "2-4": (2.0, 4.0), "4-6": (4.0, 6.01)}
-ROBOT_HIT_M = 0.3  # a reported centre this near a robot's found it (its footprint is 0.45 m a side)
 
 
 def _unit(a: float) -> tuple[float, float]:

@@ -23,6 +23,8 @@ def free_port() -> int:
     """A loopback port free now for both TCP and UDP (a zenoh endpoint may get a UDP side on it),
     outside the range the kernel hands out to outgoing connections."""
     high = min(_HIGH, _ephemeral_low() - 1)
+    if high <= _LOW:  # an ephemeral range starting this low: no room below it, take ours as it is
+        high = _HIGH
     while True:
         port = random.randint(_LOW, high)
         with socket.socket() as t, socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as u:
