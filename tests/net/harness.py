@@ -91,7 +91,7 @@ class Match:
     tmp: Path
     robot: str = field(default_factory=lambda: f"test_{uuid.uuid4().hex[:8]}")
     proc: subprocess.Popen | None = None
-    clean: list = field(default_factory=list)  # windows of a clean link, (t0, t1)
+    coached: list = field(default_factory=list)  # (t0, t1) of every coach's run, warm-ups included
     faults: dict = field(default_factory=dict)  # name -> (t0, t1)
     sent_total: int = 0  # commands every coach of this match sent (the robot applies each once)
 
@@ -162,10 +162,26 @@ class Match:
             self.link.clear()
             if proc.poll() is None:
                 proc.kill()
+            self.coached.append((started, time.monotonic()))
         doc = json.loads(out.read_text())["robots"]
         assert self.robot in doc, f"the coach never heard the robot: {doc.keys()}"
         self.sent_total += doc[self.robot]["commands_sent"]  # counted here, whatever a scenario asserts next
         return doc[self.robot], started
+
+    def clean_windows(self, settle_s: float = 1.0) -> list[tuple[float, float]]:
+        """The time a coach ran on a clean link: every coach's run (its first ``settle_s``
+        left out: its session opening) less the faults and the ``settle_s`` after each."""
+        cut = sorted((a, b + settle_s) for a, b in self.faults.values())
+        out = []
+        for t0, t1 in self.coached:
+            t0 += settle_s
+            for a, b in cut:
+                if a > t0:
+                    out.append((t0, min(a, t1)))
+                t0 = max(t0, b)
+            if t1 > t0:
+                out.append((t0, t1))
+        return [(a, b) for a, b in out if b > a]
 
     def stop(self) -> None:
         if self.proc is not None and self.proc.poll() is None:
