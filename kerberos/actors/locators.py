@@ -18,7 +18,7 @@ from kerberos.io.datasets import (
     load_ball_classifier, load_color_table, load_fisheye_calibration, load_stereo_calibration,
 )
 from kerberos.world.pairing import StereoPairer
-from kerberos.world.pan import PanTracker
+from kerberos.world.pan import PanTracker, SlipWatch
 from kerberos.world.pan_check import PanOffsetCheck
 from kerberos.world.vision.colors import ColorTable
 from kerberos.world.vision.locate import FisheyeBallLocator, StereoBallLocator, not_seen
@@ -46,6 +46,7 @@ class StereoLocator(Actor):
         self.pairer = StereoPairer.for_frame_period(v.frame_period_ns)
         self.pan = PanTracker(c.robot.pan_home_rad, c.robot.pan_max_speed_radps, c.robot.pan_accel_radps2)
         self.lost = PanOffsetCheck(tuple(c.robot.T_robot_head(0.0)[:2, 3]))  # steps the stepper lost
+        self.slips = SlipWatch(c.robot.pan_max_speed_radps, c.robot.pan_accel_radps2)  # ... perhaps just now
         self.reader = RingReader(ctx.bus.robot)
 
     async def on_message(self, topic, msg, now_ns):
@@ -53,6 +54,7 @@ class StereoLocator(Actor):
             if msg.homing:
                 self.lost.reset()  # the board counts from its switch again
             self.pan.update(msg)
+            self.slips.report(msg)
             return []
         if topic == "ball_fisheye":
             self.lost.fisheye(msg)
@@ -78,6 +80,11 @@ class StereoLocator(Actor):
             return []
         self.lost.stereo(obs, off)
         self.stats.extra["pan_offset_deg"] = round(math.degrees(self.lost.offset_rad), 2)
+        if obs.seen and self.slips.suspect(left.t_ns, self.lost.offset_rad):
+            # the head may have run on past its count: the fix teaches the pan check, the RPS waits
+            self.stats.extra["pan_slip"] = self.stats.extra.get("pan_slip", 0) + 1
+            miss = not_seen("stereo", left.t_ns, left.seq, obs.bearing_rad, obs.blob_area_px, miss="pan_slip")
+            return [Out("ball_stereo", _caused_by(dataclasses.replace(miss, pan_offset_rad=self.lost.offset_rad), newest))]
         # the offset goes on with the fix, so that the head is aimed by it (the planner's pan command)
         return [Out("ball_stereo", _caused_by(dataclasses.replace(obs, pan_offset_rad=self.lost.offset_rad), newest))]
 

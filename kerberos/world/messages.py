@@ -122,7 +122,7 @@ class FrameRef:
 # --- perception -------------------------------------------------------------------------
 
 MISS_REASONS = ("", "no_blob", "no_blob_left", "no_blob_right", "border", "pan_fast", "unsynced", "rays_apart",
-                "implausible", "homing", "in_body", "in_air", "outside_lens")
+                "implausible", "homing", "in_body", "in_air", "outside_lens", "pan_slip")
 
 
 @dataclass(frozen=True, slots=True)

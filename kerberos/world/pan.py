@@ -5,10 +5,16 @@ between. From the last report the head follows the firmware's motion profile
 (``kerberos.world.stepper``): towards the target the board was moving to, and after the
 actuation latency towards the target commanded last. The latency is measured from the
 board's replies (``LatencyMeter``), not assumed.
+
+The profile stops the count dead on a target it cannot brake for (one given inside its
+braking distance); the rotor and head, with their inertia, cannot stop dead and run on with
+the steps lost (seed 7.1). ``SlipWatch`` tells the frames after such a stop, until the
+cameras (``kerberos.world.pan_check``) have measured what was lost.
 """
 
 from __future__ import annotations
 
+import math
 from collections import deque
 
 from kerberos.world import stepper
@@ -19,6 +25,8 @@ GLITCH_SLACK_STEPS = 4  # rounding and a step or two of timing between board and
 LATENCY_WINDOW = 31  # latency samples the median is taken over (odd: one middle sample)
 LATENCY_MAX_S = 1.0  # a longer "latency" pairs a reply with a request of 256 SEQs before: dropped
 BOARD_CLOCK_WRAP_US = 1 << 32  # the boards' microsecond clock is a uint32
+DEAD_STOP_RADPS = math.radians(30.0)  # a dead stop from this speed on may lose steps (a few half-steps of lag)
+SLIP_HOLD_NS = 400_000_000  # frames this long after a dead stop are suspect unless the pan check moved first
 
 
 class LatencyMeter:
@@ -140,3 +148,55 @@ class PanTracker:
     def rate_at(self, t_ns: int) -> float:
         """Pan rate (rad/s) at ``t_ns`` by the same profile."""
         return self._at(t_ns)[1]
+
+
+def dead_stop_radps(angle_rad: float, rate_radps: float, target_rad: float, accel_radps2: float) -> float:
+    """The speed at which the profile's count stops dead on ``target_rad`` (0: it brakes in time)."""
+    d = target_rad - angle_rad
+    if rate_radps * d <= 0.0:
+        return 0.0
+    excess = rate_radps * rate_radps - 2.0 * accel_radps2 * abs(d)
+    return math.sqrt(excess) if excess > 0.0 else 0.0
+
+
+class SlipWatch:
+    """Frames the head may have run on past its count: after a dead stop of the profile.
+
+    Each pan report is checked twice: the target the board moves to now, from the reported
+    angle and rate, and the target commanded with the report, from where the profile has the
+    head once the latency is over. A frame from a predicted dead stop on (from ``DEAD_STOP_RADPS``)
+    is suspect for ``SLIP_HOLD_NS``, or until the pan check's offset moved after the stop:
+    then the steps lost are measured and taken off.
+    """
+
+    def __init__(self, max_speed_radps: float, accel_radps2: float) -> None:
+        self._speed, self._accel = max_speed_radps, accel_radps2
+        self.stop_ns: int | None = None  # the latest predicted dead stop
+        self._offset: float | None = None  # the pan check's offset at the first frame after it
+        self.stops = 0  # dead stops predicted
+
+    def report(self, s: PanState) -> None:
+        if s.homing:
+            return
+        stop = self._stop_ns(s.angle_rad, s.rate_radps, s.target_rad, s.t_ns)
+        lat_s = s.latency_ms / 1e3
+        pos, rate = stepper.simulate(s.angle_rad, s.rate_radps, s.target_rad, lat_s, self._speed, self._accel)
+        later = self._stop_ns(pos, rate, s.commanded_rad, s.t_ns + int(lat_s * 1e9))
+        for t in (stop, later):
+            if t is not None and (self.stop_ns is None or t > self.stop_ns + SLIP_HOLD_NS // 4):
+                self.stop_ns, self._offset = t, None
+                self.stops += 1
+
+    def _stop_ns(self, angle: float, rate: float, target: float, t_ns: int) -> int | None:
+        """When the count stops dead on ``target`` (None: it brakes in time)."""
+        if dead_stop_radps(angle, rate, target, self._accel) < DEAD_STOP_RADPS:
+            return None
+        return t_ns + int(abs(target - angle) / max(abs(rate), 1e-6) * 1e9)  # at about the speed it has
+
+    def suspect(self, t_ns: int, offset_rad: float) -> bool:
+        """Was the head perhaps off its count at ``t_ns``? ``offset_rad``: the pan check's now."""
+        if self.stop_ns is None or not self.stop_ns <= t_ns <= self.stop_ns + SLIP_HOLD_NS:
+            return False
+        if self._offset is None:
+            self._offset = offset_rad
+        return offset_rad == self._offset
