@@ -111,6 +111,7 @@ def test_an_actor_process_killed_with_sigkill_is_back_within_a_second_while_the_
     before = children(daemon.pid)
     victim = before["grabber_fisheye"]
     killed = time.monotonic()
+    rate_before = decisions.since(killed - 1.0)  # a second
     os.kill(victim, signal.SIGKILL)
     back = None
     while time.monotonic() - killed < 3.0:
@@ -121,9 +122,13 @@ def test_an_actor_process_killed_with_sigkill_is_back_within_a_second_while_the_
         time.sleep(0.01)
     assert back is not None and back <= 1.0, f"restarted after {back} s"
     time.sleep(1.0)
-    during = decisions.since(killed)
-    # the stereo pipeline went on deciding meanwhile (25 pairs a second; at least one in five here)
-    assert during >= 5 * (time.monotonic() - killed), (during, decisions.since(killed - 1.0) - during)
+    during, seconds = decisions.since(killed), time.monotonic() - killed
+    # The pipeline went on deciding meanwhile: not waiting on the dead actor, which would make it
+    # none. How many depends on the machine: up to 50 world states a second (two cameras at 25), 3-10 a
+    # second measured on a shared one (top: half the CPU stolen by the hypervisor), and the new
+    # process's start-up takes most of a core for a second (a CI run: 9 the second before, 5 in the
+    # 1.24 s after; a local one 3 before, 2 in 1.37 s). Held against the second before the kill.
+    assert during >= max(1.0, 0.25 * rate_before * seconds), (during, seconds, rate_before)
     assert {k: v for k, v in children(daemon.pid).items() if k != "grabber_fisheye"} == \
         {k: v for k, v in before.items() if k != "grabber_fisheye"}  # nobody else was restarted
 
