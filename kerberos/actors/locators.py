@@ -80,7 +80,9 @@ class StereoLocator(Actor):
             return []
         self.lost.stereo(obs, off)
         self.stats.extra["pan_offset_deg"] = round(math.degrees(self.lost.offset_rad), 2)
-        if obs.seen and self.slips.suspect(left.t_ns, self.lost.offset_rad):
+        stop = self.slips.stop_ns
+        if obs.seen and self.slips.suspect(left.t_ns, self.lost.offset_rad,
+                                           None if stop is None else self.lost.measured_since(stop)):
             # the head may have run on past its count: the fix teaches the pan check, the RPS waits
             self.stats.extra["pan_slip"] = self.stats.extra.get("pan_slip", 0) + 1
             miss = not_seen("stereo", left.t_ns, left.seq, obs.bearing_rad, obs.blob_area_px, miss="pan_slip")

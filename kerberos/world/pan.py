@@ -26,7 +26,8 @@ LATENCY_WINDOW = 31  # latency samples the median is taken over (odd: one middle
 LATENCY_MAX_S = 1.0  # a longer "latency" pairs a reply with a request of 256 SEQs before: dropped
 BOARD_CLOCK_WRAP_US = 1 << 32  # the boards' microsecond clock is a uint32
 DEAD_STOP_RADPS = math.radians(30.0)  # a dead stop from this speed on may lose steps (a few half-steps of lag)
-SLIP_HOLD_NS = 400_000_000  # frames this long after a dead stop are suspect unless the pan check moved first
+SLIP_HOLD_NS = 400_000_000  # frames this long after a dead stop are suspect unless the cameras tell first
+SLIP_CONFIRM_RAD = math.radians(1.0)  # a fix after the stop this near the offset in use: no step was lost
 
 
 class LatencyMeter:
@@ -165,14 +166,16 @@ class SlipWatch:
     Each pan report is checked twice: the target the board moves to now, from the reported
     angle and rate, and the target commanded with the report, from where the profile has the
     head once the latency is over. A frame from a predicted dead stop on (from ``DEAD_STOP_RADPS``)
-    is suspect for ``SLIP_HOLD_NS``, or until the pan check's offset moved after the stop:
-    then the steps lost are measured and taken off.
+    is suspect for ``SLIP_HOLD_NS``, or until the cameras have told: the pan check's offset moved
+    after the stop (the steps lost are measured and taken off), or the first fix after it that
+    the pan check could measure showed the offset in use within ``SLIP_CONFIRM_RAD`` (none lost).
     """
 
     def __init__(self, max_speed_radps: float, accel_radps2: float) -> None:
         self._speed, self._accel = max_speed_radps, accel_radps2
         self.stop_ns: int | None = None  # the latest predicted dead stop
         self._offset: float | None = None  # the pan check's offset at the first frame after it
+        self._told = False  # the cameras have told what the stop cost
         self.stops = 0  # dead stops predicted
 
     def report(self, s: PanState) -> None:
@@ -184,7 +187,7 @@ class SlipWatch:
         later = self._stop_ns(pos, rate, s.commanded_rad, s.t_ns + int(lat_s * 1e9))
         for t in (stop, later):
             if t is not None and (self.stop_ns is None or t > self.stop_ns + SLIP_HOLD_NS // 4):
-                self.stop_ns, self._offset = t, None
+                self.stop_ns, self._offset, self._told = t, None, False
                 self.stops += 1
 
     def _stop_ns(self, angle: float, rate: float, target: float, t_ns: int) -> int | None:
@@ -193,10 +196,13 @@ class SlipWatch:
             return None
         return t_ns + int(abs(target - angle) / max(abs(rate), 1e-6) * 1e9)  # at about the speed it has
 
-    def suspect(self, t_ns: int, offset_rad: float) -> bool:
-        """Was the head perhaps off its count at ``t_ns``? ``offset_rad``: the pan check's now."""
-        if self.stop_ns is None or not self.stop_ns <= t_ns <= self.stop_ns + SLIP_HOLD_NS:
+    def suspect(self, t_ns: int, offset_rad: float, measured_rad: float | None = None) -> bool:
+        """Was the head perhaps off its count at ``t_ns``? ``offset_rad``: the pan check's offset
+        now; ``measured_rad``: the whole offset its newest fix from the stop on showed, if any."""
+        if self.stop_ns is None or self._told or not self.stop_ns <= t_ns <= self.stop_ns + SLIP_HOLD_NS:
             return False
         if self._offset is None:
             self._offset = offset_rad
-        return offset_rad == self._offset
+        self._told = offset_rad != self._offset or (
+            measured_rad is not None and abs(measured_rad - offset_rad) <= SLIP_CONFIRM_RAD)
+        return not self._told

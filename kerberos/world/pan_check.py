@@ -61,6 +61,10 @@ class PanOffsetCheck:
             self._waiting.append((obs.t_ns, obs.x_m, obs.y_m, offset_used_rad))
             self._pair()
 
+    def measured_since(self, t_ns: int) -> float | None:
+        """The whole offset the newest stereo fix taken at or after ``t_ns`` showed (None: none yet)."""
+        return self._diffs[-1][1] if self._diffs and self._diffs[-1][0] >= t_ns else None
+
     def _pair(self) -> None:
         keep = deque(maxlen=self._waiting.maxlen)
         for t, x, y, used in self._waiting:

@@ -70,3 +70,11 @@ def test_a_stereo_fix_waits_for_the_fisheye_fix_after_it():
     check = PanOffsetCheck()
     play(check, math.radians(-3.6), fisheye_first=False)
     assert math.degrees(check.offset_rad) == pytest.approx(-3.6, abs=0.05)
+
+
+def test_measured_since_is_the_newest_fixs_whole_offset_from_then_on():
+    check = PanOffsetCheck()
+    assert check.measured_since(0) is None
+    play(check, math.radians(3.0), frames=2)  # two stereo fixes, at 20 and 60 ms, the first one paired so far
+    assert check.measured_since(20 * MS) == pytest.approx(math.radians(3.0), abs=1e-3)
+    assert check.measured_since(30 * MS) is None  # none paired from then on yet

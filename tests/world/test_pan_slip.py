@@ -80,3 +80,13 @@ def test_it_flags_where_the_simulated_stepper_really_loses_steps_and_not_where_i
         w.report(state(0, angle_deg, rate_degps, math.degrees(target / steps_per_rad)))
         _run(head, target, 0.5)
         assert (head.lost_total > 0) == lost and (w.stops == 1) == lost, (late_target_deg, head.lost_total, w.stops)
+
+
+def test_a_fix_after_the_stop_that_shows_the_offset_in_use_ends_the_suspicion():
+    w = SlipWatch(SPEED, ACCEL)
+    w.report(state(0, 0.0, 355.0, 4.0))
+    assert w.suspect(30_000_000, 0.0, measured_rad=math.radians(5.0))  # the cameras: 5 deg off, not yet estimated
+    assert not w.suspect(60_000_000, 0.0, measured_rad=math.radians(0.4))  # the head where its count says
+    assert not w.suspect(90_000_000, 0.0, measured_rad=math.radians(5.0))  # told, for this stop
+    w.report(state(600, 0.0, 355.0, 4.0))  # a stop of its own
+    assert w.suspect(620_000_000, 0.0)
