@@ -25,7 +25,7 @@ GLITCH_SLACK_STEPS = 4  # rounding and a step or two of timing between board and
 LATENCY_WINDOW = 31  # latency samples the median is taken over (odd: one middle sample)
 LATENCY_MAX_S = 1.0  # a longer "latency" pairs a reply with a request of 256 SEQs before: dropped
 BOARD_CLOCK_WRAP_US = 1 << 32  # the boards' microsecond clock is a uint32
-DEAD_STOP_RADPS = math.radians(30.0)  # a dead stop from this speed on may lose steps (a few half-steps of lag)
+DEAD_STOP_RADPS = math.radians(30.0)  # a dead stop from this speed on is suspect (conservative: docs/vision.md)
 SLIP_HOLD_NS = 400_000_000  # frames this long after a dead stop are suspect unless the cameras tell first
 SLIP_CONFIRM_RAD = math.radians(1.0)  # a fix after the stop this near the offset in use: no step was lost
 
