@@ -89,3 +89,28 @@ def test_max_blobs_keeps_the_largest():
     assert [b.area_px for b in find_blobs(m)] == [25, 9, 4]
     assert [b.area_px for b in find_blobs(m, max_blobs=2)] == [25, 9]
     assert [b.area_px for b in find_blobs(m, min_area_px=5, max_blobs=5)] == [25, 9]
+
+
+def _whole_frame_blobs(mask, min_area_px, max_blobs):
+    """The blobs as labelling the whole frame gives them (find_blobs labels only the set pixels' box)."""
+    n, labels, stats, centroids = cv2.connectedComponentsWithStatsWithAlgorithm(mask, 8, cv2.CV_32S, cv2.CCL_BBDT)
+    areas = stats[1:, cv2.CC_STAT_AREA]
+    keep = np.flatnonzero(areas >= min_area_px)
+    keep = keep[np.argsort(-areas[keep], kind="stable")][:max_blobs] + 1
+    return [(int(stats[i, 4]), int(stats[i, 0]), int(stats[i, 1]), int(stats[i, 0] + stats[i, 2] - 1),
+             int(stats[i, 1] + stats[i, 3] - 1), round(float(centroids[i, 0]), 9), round(float(centroids[i, 1]), 9))
+            for i in keep]
+
+
+def test_labelling_the_set_pixels_box_gives_the_whole_frames_blobs_in_its_order():
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        h, w = (int(v) for v in rng.integers(5, 120, 2))
+        m = (rng.random((h, w)) < rng.uniform(0.005, 0.5)).astype(np.uint8)
+        m[:int(rng.integers(0, h))] = 0  # the set pixels' box starts at odd and even corners
+        m[:, :int(rng.integers(0, w))] = 0
+        for min_area, max_blobs in ((1, None), (1, 24), (3, 1)):
+            got = [(b.area_px, b.x0, b.y0, b.x1, b.y1, round(b.cx_px, 9), round(b.cy_px, 9))
+                   for b in find_blobs(m, min_area, max_blobs)]
+            assert got == _whole_frame_blobs(m, min_area, max_blobs)  # ties among equal areas included
+    assert find_blobs(np.zeros((40, 40), np.uint8)) == []
