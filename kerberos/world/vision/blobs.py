@@ -64,24 +64,37 @@ def red_improvement(mask: np.ndarray, kernel_px: int = 3, grow: bool = False) ->
     return cv2.morphologyEx(mask, op, kernel)
 
 
+def label_components(mask: np.ndarray) -> tuple[int, int, np.ndarray, np.ndarray, np.ndarray] | None:
+    """8-connected labelling of the box around a mask's set pixels: (x0, y0, labels, stats, centroids).
+
+    ``labels``, ``stats`` and ``centroids`` are OpenCV's for the box, whose top-left corner is
+    (x0, y0) in the mask; None when no pixel is set. A colour is sparse in a frame, and
+    labelling is most of a frame's cost (a 640x480 frame 0.7-1.0 ms, a ball's box 0.1 ms). The
+    box starts at even corners: BBDT labels 2x2 blocks, so the labels come in the order that
+    labelling the whole mask gives (ties among equal areas stay as they were).
+    """
+    m = np.ascontiguousarray(mask, dtype=np.uint8)
+    x0, y0, w0, h0 = cv2.boundingRect(m)
+    if w0 == 0:
+        return None
+    w0, h0, x0, y0 = w0 + (x0 & 1), h0 + (y0 & 1), x0 & ~1, y0 & ~1
+    # BBDT (Grana et al.): the same labelling, 2-3x faster here than OpenCV's default (Spaghetti)
+    _, labels, stats, centroids = cv2.connectedComponentsWithStatsWithAlgorithm(
+        m[y0:y0 + h0, x0:x0 + w0], 8, cv2.CV_32S, cv2.CCL_BBDT)
+    return x0, y0, labels, stats, centroids
+
+
 def find_blobs(mask: np.ndarray, min_area_px: int = 1, max_blobs: int | None = None) -> list[Blob]:
     """The 8-connected blobs of a mask with at least ``min_area_px`` pixels, largest first.
 
     ``mask``: (H, W) uint8, nonzero = colour present. ``max_blobs``: only that many of the
-    largest (None: all). Labelling and centres of mass are one OpenCV pass over the image;
-    only blobs that pass the size test get a contour.
+    largest (None: all). Labelling and centres of mass are one OpenCV pass over the set
+    pixels' box (``label_components``); only blobs that pass the size test get a contour.
     """
-    m = np.ascontiguousarray(mask, dtype=np.uint8)
-    # only the box around the set pixels is labelled: the ball's colour is sparse in a frame,
-    # and labelling is most of a frame's cost (a 640x480 frame 0.7-1.0 ms, its ball's box 0.1 ms)
-    x0, y0, w0, h0 = cv2.boundingRect(m)
-    if w0 == 0:
+    labelled = label_components(mask)
+    if labelled is None:
         return []
-    # from even corners: BBDT labels 2x2 blocks, so the labels come in the order the whole frame gives
-    w0, h0, x0, y0 = w0 + (x0 & 1), h0 + (y0 & 1), x0 & ~1, y0 & ~1
-    # BBDT (Grana et al.): the same labelling, 2-3x faster here than OpenCV's default (Spaghetti)
-    n, labels, stats, centroids = cv2.connectedComponentsWithStatsWithAlgorithm(
-        m[y0:y0 + h0, x0:x0 + w0], 8, cv2.CV_32S, cv2.CCL_BBDT)
+    x0, y0, labels, stats, centroids = labelled
     areas = stats[1:, cv2.CC_STAT_AREA]
     keep = np.flatnonzero(areas >= max(1, min_area_px))
     keep = keep[np.argsort(-areas[keep], kind="stable")][:max_blobs] + 1

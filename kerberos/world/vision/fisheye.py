@@ -18,6 +18,7 @@ import cv2
 import numpy as np
 
 from kerberos.world.cameras import FisheyeModel
+from kerberos.world.vision.blobs import label_components
 
 _MIN_DOWN = 1e-6  # a ray must point at least this much down (unit z) to reach the floor
 
@@ -138,17 +139,19 @@ def robot_footprints(dark: np.ndarray, floor_xy_m: np.ndarray, floor_range_m: np
     nearer one is the same robot (``dark`` should hold the marker band too: the part above it
     maps to floor far behind the robot).
     """
-    _, labels, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(
-        np.ascontiguousarray(dark, dtype=np.uint8), 8, cv2.CV_32S, cv2.CCL_BBDT)
+    labelled = label_components(dark)
+    if labelled is None:
+        return ()
+    x0, y0, labels, stats, _ = labelled
     found = []
     for i in np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] >= max(1, min_area_px)) + 1:
         x, y, w, h = (int(v) for v in stats[i, :4])
-        rng = np.where(labels[y:y + h, x:x + w] == i, floor_range_m[y:y + h, x:x + w], np.inf)
+        rng = np.where(labels[y:y + h, x:x + w] == i, floor_range_m[y0 + y:y0 + y + h, x0 + x:x0 + x + w], np.inf)
         j = int(np.argmin(rng))
         r = float(rng.flat[j])
         if not math.isfinite(r) or r <= 0.0:
             continue
-        px, py = (float(c) for c in floor_xy_m[y + j // w, x + j % w])
+        px, py = (float(c) for c in floor_xy_m[y0 + y + j // w, x0 + x + j % w])
         found.append((r, px * (r + half_size_m) / r, py * (r + half_size_m) / r))
     found.sort()
     kept: list[tuple[float, float]] = []
