@@ -116,12 +116,44 @@ def main(argv: list[str] | None = None) -> int:
                             format="%(asctime)s %(name)s %(levelname)s %(message)s")
         commands = {"sim": _sim, "run": _run, "hall": _hall, "watch": _watch, "bench": _bench,
                     "calibrate": _calibrate, "coach": _coach, "router": _router, "actor": _actor}
+        _check_outputs(args)
         return commands[args.cmd](args)
     except UserError as exc:
         print(f"kerberos: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 0
+
+
+# the options that name a file (or, ``bench saves --png``, a folder) a command writes
+_OUTPUTS = {"json": "--json", "png": "--png", "error_png": "--error-png", "out": "--out"}
+
+
+def _check_outputs(args) -> None:
+    """Before any work: every output can be written; a missing folder above it is made.
+
+    A bench or calibration can run for many minutes; a mistyped output path must not cost them.
+    """
+    for attr, flag in _OUTPUTS.items():
+        path = getattr(args, attr, None)
+        if not isinstance(path, Path):
+            continue
+        folder_wanted = args.cmd == "bench" and getattr(args, "what", None) == "saves" and attr == "png"
+        if path.is_dir() and not folder_wanted:
+            raise UserError(f"{flag} {path}: is a folder, not a file")
+        if path.exists() and not path.is_dir() and folder_wanted:
+            raise UserError(f"{flag} {path}: is a file, not a folder")
+        parent = path.absolute().parent
+        while not parent.exists():
+            parent = parent.parent
+        if not parent.is_dir():
+            raise UserError(f"{flag} {path}: {parent} is not a folder")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise UserError(f"{flag} {path}: cannot write in {parent}")
+        try:
+            path.absolute().parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise UserError(f"{flag} {path}: {exc.strerror or exc}") from None
 
 
 def _load_config(args, extra: dict):

@@ -126,3 +126,27 @@ def test_watch_ends_when_the_match_does(tmp_path):
         for p in (sim, watch):
             if p.poll() is None:
                 p.kill()
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["bench", "predict", "--json", "AFILE/figures.json"], "--json AFILE/figures.json: AFILE is not a folder"),
+    (["bench", "predict", "--json", "TMP"], "--json TMP: is a folder, not a file"),
+    (["bench", "saves", "--shots", "1", "--png", "AFILE"], "--png AFILE: is a file, not a folder"),
+    (["calibrate", "colors", "--yolo", "TMP", "--out", "AFILE/t.npz"], "--out AFILE/t.npz: AFILE is not a folder"),
+    (["bench", "vision", "--real", "TMP", "--table", "AFILE", "--no-speed"], "colour table AFILE: not an .npz archive"),
+])
+def test_an_output_that_cannot_be_written_is_refused_before_any_work(tmp_path, argv, words):
+    afile = tmp_path / "afile"
+    afile.write_text("a file, where a folder or an .npz archive is wanted\n")
+    subst = {"AFILE": str(afile), "TMP": str(tmp_path)}
+
+    def fill(text):
+        for k, v in subst.items():
+            text = text.replace(k, v)
+        return text
+
+    r = run([fill(a) for a in argv])
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2, r.stderr
+    assert len(lines) == 1 and lines[0] == "kerberos: " + fill(words), r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]  # nothing made, nothing written

@@ -210,10 +210,19 @@ def _npz(path: Path, what: str) -> dict[str, np.ndarray]:
     if not Path(path).is_file():
         raise DataError(f"{what} {path}: no such file")
     try:
-        with np.load(Path(path), allow_pickle=False) as f:
-            return {k: f[k] for k in f.files}
-    except (OSError, ValueError, zipfile.BadZipFile) as exc:
-        raise DataError(f"{what} {path}: {exc}") from None
+        f = np.load(Path(path), allow_pickle=False)
+        if isinstance(f, np.lib.npyio.NpzFile):
+            with f:
+                return {k: f[k] for k in f.files}
+    except zipfile.BadZipFile:
+        raise DataError(f"{what} {path}: a damaged .npz archive") from None
+    except ValueError as exc:
+        # numpy takes a file that is neither .npy nor .npz for a pickle, which it refuses
+        why = "not an .npz archive" if "pickle" in str(exc) else str(exc)
+        raise DataError(f"{what} {path}: {why}") from None
+    except OSError as exc:
+        raise DataError(f"{what} {path}: {exc.strerror or exc}") from None
+    raise DataError(f"{what} {path}: a single array (.npy), not an .npz archive")
 
 
 def _save_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
@@ -229,9 +238,11 @@ def save_color_table(path: Path, table: ColorTable, method: str) -> None:
 
 def load_color_table(path: Path) -> ColorTable:
     data = _npz(path, "colour table")
+    if "lut" not in data:
+        raise DataError(f"colour table {path}: no 'lut' array (not a file of kerberos calibrate colors)")
     try:
         return ColorTable(data["lut"])
-    except (KeyError, ValueError) as exc:
+    except ValueError as exc:
         raise DataError(f"colour table {path}: {exc}") from None
 
 
@@ -243,5 +254,7 @@ def load_ball_classifier(path: Path) -> BallClassifier:
     data = _npz(path, "ball classifier")
     try:
         return BallClassifier.from_arrays(data)
-    except (KeyError, ValueError, IndexError) as exc:
+    except KeyError as exc:
+        raise DataError(f"ball classifier {path}: no {exc} array (not a file of kerberos calibrate ball)") from None
+    except (ValueError, IndexError) as exc:
         raise DataError(f"ball classifier {path}: {exc}") from None
