@@ -126,7 +126,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 # the options that name a file (or, ``bench saves --png``, a folder) a command writes
-_OUTPUTS = {"json": "--json", "png": "--png", "error_png": "--error-png", "out": "--out"}
+_OUTPUTS = {"json": "--json", "png": "--png", "error_png": "--error-png", "out": "--out", "report": "--report",
+            "config_out": "--config-out"}
 
 
 def _check_outputs(args) -> None:

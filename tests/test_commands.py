@@ -134,6 +134,7 @@ def test_watch_ends_when_the_match_does(tmp_path):
     (["bench", "saves", "--shots", "1", "--png", "AFILE"], "--png AFILE: is a file, not a folder"),
     (["calibrate", "colors", "--yolo", "TMP", "--out", "AFILE/t.npz"], "--out AFILE/t.npz: AFILE is not a folder"),
     (["bench", "vision", "--real", "TMP", "--table", "AFILE", "--no-speed"], "colour table AFILE: not an .npz archive"),
+    (["sim", "--shots", "1", "--report", "AFILE/field.png"], "--report AFILE/field.png: AFILE is not a folder"),
 ])
 def test_an_output_that_cannot_be_written_is_refused_before_any_work(tmp_path, argv, words):
     afile = tmp_path / "afile"
