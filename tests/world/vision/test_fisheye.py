@@ -66,3 +66,20 @@ def test_expected_ball_area_matches_the_projected_silhouette(robot, x, y):
     u, v = outline.mean(axis=0)
     expected = area[round(float(v)), round(float(u))]
     assert cv2.contourArea(outline) == pytest.approx(expected, rel=0.1)
+
+
+@pytest.mark.parametrize("x0, y0", [(40, 30), (41, 31), (7, 60)])
+def test_robot_footprints_takes_each_blobs_nearest_floor_point_wherever_it_lies(x0, y0):
+    h, w = 90, 120
+    # a floor seen from above: pixel (u, v) meets the floor at (u / 100, v / 100) m, range from the origin
+    v, u = np.mgrid[0:h, 0:w].astype(np.float64)
+    floor_xy = np.dstack([u / 100.0, v / 100.0])
+    floor_range = np.hypot(u, v) / 100.0
+    dark = np.zeros((h, w), np.uint8)
+    dark[y0:y0 + 12, x0:x0 + 9] = 1  # one robot; its nearest pixel is its top-left corner
+    found = fe.robot_footprints(dark, floor_xy, floor_range, min_area_px=20, half_size_m=0.2, merge_m=0.3,
+                                max_robots=4)
+    r = math.hypot(x0, y0) / 100.0
+    assert len(found) == 1
+    assert found[0] == pytest.approx((x0 / 100.0 * (r + 0.2) / r, y0 / 100.0 * (r + 0.2) / r))
+    assert fe.robot_footprints(np.zeros((h, w), np.uint8), floor_xy, floor_range, 20, 0.2, 0.3, 4) == ()
