@@ -30,6 +30,7 @@ from kerberos.world.track import SlidingLinearModel, SlidingParabolicModel
 
 MODELS = ("linear", "parabolic", "parabolic3d", "kalman")
 MIN_SIGMA_M = 0.005  # a point's error is taken at least this (a calibrated locator's floor)
+KICK_TIME_STEPS = 20  # the grid a kick's time is sought on between the old track and the new
 UNKNOWN_VAR_MPS2 = 25.0  # velocity variance of a track too young to fit (5 m/s sigma)
 
 
@@ -111,6 +112,13 @@ class TrackConfig:
     # the new points time the old track's point once they span this long (two fixes a few
     # milliseconds apart time nothing)
     kick_origin_min_span_s: float = 0.02
+    # new points whose line times nothing (one a noisy stereo fix a frame before a fisheye fix)
+    # still anchor if a straight path from the old track, at a time between its newest point and
+    # their first, passes each of them within this many of its errors (None: no such anchor)
+    kick_origin_sigmas: float | None = 3.0
+    # ... only for a kick seen soon: the old track's newest point at most this long before the
+    # new first (a ball unseen for longer fits a slow path from anywhere: a ball placed anew)
+    kick_origin_max_gap_s: float = 0.05
     fit_gravity: bool = False
     ballistics: BallisticsConfig = field(default_factory=BallisticsConfig)
     kalman: KalmanConfig = field(default_factory=KalmanConfig)
@@ -127,9 +135,11 @@ class TrackConfig:
                              f"got {self.suspect_track_sigmas} and {self.suspect_floor_m}")
         if self.max_speed_mps is not None and self.max_speed_mps <= 0:
             raise ValueError(f"track.max_speed_mps must be positive (or none), got {self.max_speed_mps}")
-        for name in ("late_max_s", "kick_origin_min_speed_mps", "kick_origin_min_span_s"):
+        for name in ("late_max_s", "kick_origin_min_speed_mps", "kick_origin_min_span_s", "kick_origin_max_gap_s"):
             if getattr(self, name) < 0:
                 raise ValueError(f"track.{name} must not be negative, got {getattr(self, name)}")
+        if self.kick_origin_sigmas is not None and self.kick_origin_sigmas <= 0:
+            raise ValueError(f"track.kick_origin_sigmas must be positive (or none), got {self.kick_origin_sigmas}")
         if self.kick_origin_m is not None and self.kick_origin_m < 0:
             raise ValueError(f"track.kick_origin_m must not be negative, got {self.kick_origin_m}")
 
@@ -415,14 +425,44 @@ class BallTrack:
         if w2 < self.cfg.kick_origin_min_speed_mps ** 2:
             return
         tk = -sum(c[k] * w[k] for k in range(3)) / w2
-        if not t_old - (t_first - t_old) <= tk <= t_first:
-            return
-        tk = max(tk, t_old)
-        if math.sqrt(sum((c[k] + w[k] * tk) ** 2 for k in range(3))) > self.cfg.kick_origin_m:
-            return
+        if t_old - (t_first - t_old) <= tk <= t_first and math.sqrt(
+                sum((c[k] + w[k] * max(tk, t_old)) ** 2 for k in range(3))) <= self.cfg.kick_origin_m:
+            tk = max(tk, t_old)
+        else:
+            tk = self._kick_time_from_path(pts, t_old, pa, va)
+            if tk is None:
+                return
         p0 = [pa[k] + va[k] * (tk - t_old) for k in range(3)]
         p0[2] = max(p0[2], self.ball_radius_m)
         self._refit([(tk, *p0, sigma0)] + pts)
+
+    def _kick_time_from_path(self, pts, t_old: float, pa, va) -> float | None:
+        """When the new points' own line times nothing, and the old track was seen at most
+        ``kick_origin_max_gap_s`` before them: the time in [t_old, their first] whose
+        straight path from the old track there (the velocity fitted to the points, weighted by
+        their errors) passes each point within ``kick_origin_sigmas`` of its error, the best
+        such time on a grid of the interval; None if there is none, or the path's velocity is
+        too little different from the old track's or faster than a ball goes."""
+        cfg = self.cfg
+        t_first, best = pts[0][0], None
+        if cfg.kick_origin_sigmas is None or t_first - t_old > cfg.kick_origin_max_gap_s:
+            return None
+        for j in range(KICK_TIME_STEPS + 1):
+            tk = t_old + (t_first - t_old) * j / KICK_TIME_STEPS
+            a = [pa[k] + va[k] * (tk - t_old) for k in range(3)]
+            stt = sum((p[0] - tk) ** 2 / p[4] ** 2 for p in pts)
+            v = [sum((p[0] - tk) * (p[1 + k] - a[k]) / p[4] ** 2 for p in pts) / stt for k in range(3)]
+            off = [math.sqrt(sum((p[1 + k] - a[k] - v[k] * (p[0] - tk)) ** 2 for k in range(3))) / p[4] for p in pts]
+            if max(off) <= cfg.kick_origin_sigmas and (best is None or sum(x * x for x in off) < best[0]):
+                best = (sum(x * x for x in off), tk, v)
+        if best is None:
+            return None
+        _, tk, v = best
+        if sum((v[k] - va[k]) ** 2 for k in range(3)) < cfg.kick_origin_min_speed_mps ** 2:
+            return None
+        if cfg.max_speed_mps is not None and math.hypot(*v) > cfg.max_speed_mps:
+            return None
+        return tk
 
     def _suspect_gate(self, t_ns: int, sigma_m: float) -> float | None:
         """The suspect gate for a point at ``t_ns`` of error ``sigma_m``: tighter while the ball

@@ -234,6 +234,56 @@ def test_a_ball_placed_anew_is_not_taken_for_a_kick_from_where_it_lay():
     assert track.predict(T0_NS + round(frames[-1][0] * NS)) == pytest.approx((2.0, 1.0, R), abs=1e-6)
 
 
+def _kick_seen_noisy(cfg: TrackConfig, ahead_m: float = 0.13):
+    """A ball lying at (3, 0), shot at 8 m/s along -x 9 ms after its last still frame; seen 19 ms
+    after that frame by a stereo fix ``ahead_m`` too far along (its error 9.5 cm, as at 2.4 m),
+    then 21 ms later by a fisheye fix (3.2 cm): the two points' own line (about 3 m/s) passes
+    nowhere near the rest point in time. Returns the track after the first and the second."""
+    track = BallTrack(cfg, R)
+    for i in range(25):
+        track.add(T0_NS + round(i * DT * NS), 3.0, 0.0, R, sigma_m=0.01)
+    t_kick = 24 * DT + 0.009
+    t1, t2 = 24 * DT + 0.0188, 24 * DT + 0.0398
+    track.add(T0_NS + round(t1 * NS), 3.0 - 8.0 * (t1 - t_kick) - ahead_m, 0.02, R, sigma_m=0.095)
+    first = track.ready and track.is_moving()
+    track.add(T0_NS + round(t2 * NS), 3.0 - 8.0 * (t2 - t_kick), 0.0, R, sigma_m=0.032)
+    return first, track
+
+
+def test_a_noisy_first_fix_still_starts_the_kick_where_the_ball_lay():
+    """The path from the rest point that passes both points within their errors anchors the
+    track: moving along the kick with the second point (the penalties of seed 2 traced: the
+    keeper sent 25-75 ms sooner); without it (``kick_origin_sigmas`` None) no anchor yet."""
+    first, track = _kick_seen_noisy(TrackConfig())
+    assert not first and track.resets == 1 and track.ready and track.is_moving()
+    vx, vy, _ = track.velocity()
+    assert -10.0 < vx < -5.0 and abs(vy) < 0.5
+    assert list(track._window)[0][1:3] == pytest.approx((3.0, 0.0), abs=1e-6)  # the rest point first
+    _, plain = _kick_seen_noisy(TrackConfig(kick_origin_sigmas=None))
+    assert plain.resets == 1 and not plain.ready
+    # a fix that far off the path (1 m: 10 of its errors) anchors nothing
+    _, off = _kick_seen_noisy(TrackConfig(), ahead_m=1.0)
+    assert off.resets == 1 and not off.ready
+    with pytest.raises(ValueError, match="kick_origin_sigmas"):
+        TrackConfig(kick_origin_sigmas=0.0)
+
+
+def test_a_ball_placed_anew_after_a_gap_is_not_a_slow_kick_from_where_it_lay():
+    """A ball lying at (3, 0), unseen for 0.5 s, then seen lying 0.5 m away by two fixes 6 cm
+    apart (their noise): a 1 m/s path from the rest point would pass both within their errors,
+    but the old track was seen too long before them to time a kick."""
+    def placed(cfg):
+        track = BallTrack(cfg, R)
+        for i in range(25):
+            track.add(T0_NS + round(i * DT * NS), 3.0, 0.0, R, sigma_m=0.01)
+        for j, (x, y, sigma) in enumerate(((2.6, 0.3, 0.1), (2.66, 0.3, 0.03))):
+            track.add(T0_NS + round((24 * DT + 0.5 + j * 0.021) * NS), x, y, R, sigma_m=sigma)
+        return track
+    track = placed(TrackConfig())
+    assert track.resets == 1 and not (track.ready and track.is_moving())
+    assert placed(TrackConfig(kick_origin_max_gap_s=10.0)).is_moving()  # what the gap guards against
+
+
 @pytest.mark.parametrize("model", MODELS)
 def test_a_deflection_starts_where_the_ball_left_its_old_track(model):
     """A ball rolling along -x turned along +y: the point where it turned starts the new track,
