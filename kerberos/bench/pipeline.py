@@ -57,6 +57,12 @@ def _scenes(n: int, keeper_step_m: float = 0.0) -> list[Scene]:
                   (RobotBox(-1.0, 1.2, 0.3), RobotBox(0.5, -1.0, 2.0))) for i in range(n)]
 
 
+def floor_times_us(n: int, frame: np.ndarray | None = None) -> np.ndarray:
+    """The floor, timed ``n`` times (us): ``cv2.cvtColor`` BGR -> HSV of one 320x240 frame."""
+    frame = np.zeros((240, 320, 3), np.uint8) if frame is None else frame
+    return _time(lambda i: cv2.cvtColor(frame, cv2.COLOR_BGR2HSV), n)
+
+
 def run(n_frames: int = 200, parts: tuple[str, ...] = ("render", "vision")) -> dict:
     field, robot = FieldConfig(), RobotConfig()
     renderer = Renderer(field, robot, seed=1)
@@ -64,7 +70,7 @@ def run(n_frames: int = 200, parts: tuple[str, ...] = ("render", "vision")) -> d
     pan = robot.pan_home_rad
     left = np.zeros((240, 320, 3), np.uint8)
     fish = np.zeros((400, 400, 3), np.uint8)
-    results = {"floor": _time(lambda i: cv2.cvtColor(left, cv2.COLOR_BGR2HSV), n_frames)}
+    results = {"floor": floor_times_us(n_frames, left)}
     if "render" in parts:  # as a match renders: under a hall's light, the keeper moving or standing
         for how, step in (("", 0.002), (", standing", 0.0)):
             lit = Renderer(field, robot, seed=1, light=Light.draw(1))

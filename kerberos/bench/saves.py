@@ -29,6 +29,7 @@ STACK_KEEPERS = ("seed", "project")
 REACTIONS_S = (0.1, 0.2, 0.3)
 KEEPERS = (*STACK_KEEPERS, "oracle")
 POLL_S = 0.2
+FLOOR_N = 300  # timings of the floor before and after the suite
 STOP_GRACE_S = 5.0
 
 
@@ -142,9 +143,17 @@ def run(seed: int = 1, n_shots: int | None = None, progress: Callable[[str, int,
 
     ``say``: a line for each step that takes time before the shots (the team's calibration).
     """
+    import numpy as np
+
+    from kerberos.bench.pipeline import floor_times_us
+
+    before = float(np.median(floor_times_us(FLOOR_N)))
     with tempfile.TemporaryDirectory(prefix="kerberos-bench-saves-") as tmp:
         vision = team_vision(seed, Path(tmp), say) if any(k in STACK_KEEPERS for k in keepers) else {}
-        return _run(seed, n_shots, progress or (lambda *a: None), keepers, vision)
+        result = _run(seed, n_shots, progress or (lambda *a: None), keepers, vision)
+    # the machine's speed, the same floor as ``kerberos bench render``'s, before and after
+    result["floor_us"] = [round(before, 1), round(float(np.median(floor_times_us(FLOOR_N))), 1)]
+    return result
 
 
 def _run(seed: int, n_shots: int | None, progress: Callable[[str, int, int], None], keepers: tuple[str, ...],

@@ -80,7 +80,8 @@ def summary(result: dict) -> dict:
     oracle = keepers.get("oracle")
     saveable = {r["index"] for r in oracle["shots"] if r["on_target"] and r["outcome"] == "saved"} if oracle else set()
     out: dict = {"seed": result["seed"], "shots": result["shots"], "suite_size": result["suite_size"],
-                 "wall_s": result["wall_s"], "cores": result["cores"], "vision": result.get("vision", {}),
+                 "wall_s": result["wall_s"], "cores": result["cores"], "floor_us": result.get("floor_us"),
+                 "vision": result.get("vision", {}),
                  "keepers": {}}
     for name, data in keepers.items():
         rows = data["shots"]
@@ -198,6 +199,10 @@ def format_table(s: dict) -> str:
     target = "" if met_wall is None else \
         f" (the whole suite, target under {MAX_SUITE_WALL_S:.0f} s: {'met' if met_wall else 'not met'})"
     lines.append(f"wall time {s['wall_s']} s on {s['cores']} cores{target}")
+    if s.get("floor_us"):
+        a, b = s["floor_us"]
+        lines.append(f"the machine: floor (cv2 BGR->HSV of 320x240, as in kerberos bench render) {a:.0f} us "
+                     f"before the suite, {b:.0f} us after; the wall time is {s['wall_s'] / (0.5e-6 * (a + b)):.3g} floors")
     return "\n".join(lines)
 
 

@@ -39,6 +39,9 @@ def test_the_bench_plays_every_keeper_and_writes_table_json_and_pictures(tmp_pat
     moving = stack["reaction"]["moving_s"]
     assert moving["n"] + moving["none"] == stack["on_target"] and moving["n"] >= 1
     assert 0.0 < moving["p50"] < 0.5 and "the RPS calls the ball moving" in text.out
+    # the machine's speed beside the wall time: the floor timed before and after the suite
+    before, after = doc["floor_us"]
+    assert 0 < before and 0 < after and "floors" in text.out and "as in kerberos bench render" in text.out
     # two shots are not the whole suite: not held to its time
     assert doc["done_when"]["met_whole_suite_wall"] is None and "target under" not in text.out
     for wall_s, verdict in ((599.0, "met"), (600.0, "not met")):  # as if it had been the whole suite
