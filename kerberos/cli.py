@@ -26,7 +26,10 @@ from kerberos.stack.signals import install_early_handlers, run_command  # noqa: 
 
 install_early_handlers()  # first: a SIGTERM during the imports below is a quiet stop too
 
-from kerberos.errors import UserError  # noqa: E402
+try:
+    from kerberos.errors import UserError  # noqa: E402
+except KeyboardInterrupt:  # a stop while this module loads, before main() can catch it: quiet, exit 0
+    raise SystemExit(0) from None
 
 
 class _Parser(argparse.ArgumentParser):

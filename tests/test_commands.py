@@ -73,6 +73,31 @@ def test_ctrl_c_stops_a_command_quietly(tmp_path, argv):
     assert shm_entries(robot) == []
 
 
+# a Ctrl-C that lands while the command's own modules load: a finder that sends it when the
+# named module is imported (after the early handlers are in: kerberos.errors comes after them)
+_STOP_DURING_IMPORT = """
+import importlib.abc, os, signal, sys
+class Stop(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path, target=None):
+        if name == "kerberos.errors":
+            os.kill(os.getpid(), signal.SIGINT)
+        return None
+sys.meta_path.insert(0, Stop())
+"""
+
+
+@pytest.mark.parametrize("entry", ["python -m kerberos", "the kerberos script"])
+def test_ctrl_c_while_the_command_loads_is_a_quiet_stop(entry):
+    """As an actor process just spawned by ``sim --processes`` met it in a CI run: the stop came
+    during ``from kerberos.cli import main``, before main() could catch it (a traceback then)."""
+    run = ("import runpy; runpy.run_module('kerberos', run_name='__main__', alter_sys=True)"
+           if entry == "python -m kerberos" else "from kerberos.cli import main; raise SystemExit(main())")
+    p = subprocess.run([sys.executable, "-c", _STOP_DURING_IMPORT + run, "--help"], capture_output=True,
+                       text=True, timeout=60)
+    assert p.returncode == 0 and p.stdout == "", (p.returncode, p.stdout[-500:])
+    assert "Traceback" not in p.stderr and "KeyboardInterrupt" not in p.stderr, p.stderr
+
+
 def _busy_port():
     s = socket.socket()
     s.bind(("127.0.0.1", 0))
