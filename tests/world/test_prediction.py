@@ -237,7 +237,7 @@ def test_a_ball_placed_anew_is_not_taken_for_a_kick_from_where_it_lay():
 def _kick_seen_noisy(cfg: TrackConfig, ahead_m: float = 0.13):
     """A ball lying at (3, 0), shot at 8 m/s along -x 9 ms after its last still frame; seen 19 ms
     after that frame by a stereo fix ``ahead_m`` too far along (its error 9.5 cm, as at 2.4 m),
-    then 21 ms later by a fisheye fix (3.2 cm): the two points' own line (about 3 m/s) passes
+    then 21 ms later by a fisheye fix (3.2 cm): the two points' own line (about 2 m/s) passes
     nowhere near the rest point in time. Returns the track after the first and the second."""
     track = BallTrack(cfg, R)
     for i in range(25):
