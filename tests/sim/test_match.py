@@ -2,6 +2,7 @@
 
 import asyncio
 import json
+import random
 import re
 import uuid
 
@@ -9,6 +10,7 @@ import cv2
 import pytest
 
 from kerberos import cli, config
+from kerberos.io.bus import Bus
 from kerberos.sim.match import run_match
 from kerberos.sim.results import format_table
 from kerberos.stack.registry import ACTOR_NAMES
@@ -62,9 +64,33 @@ def test_the_projects_smooth_head_localises_a_moving_ball_as_well():
     assert s["stereo"]["n"] > 10 and s["stereo"]["relative"]["p95"] <= 0.10
 
 
-def test_lockstep_gives_the_same_match_twice_and_the_same_as_processes():
+def delayed_delivery(monkeypatch, max_s: float, seed: int = 1) -> list[int]:
+    """Every message reaches its actor up to ``max_s`` late, at random, in order per topic and
+    subscriber (as zenoh keeps it) but not across topics: how a loaded machine may deliver.
+    Returns a one-item counter of the messages delayed."""
+    rng, delayed = random.Random(seed), [0]
+    plain = Bus._deliverer
+
+    def deliverer(self, topic, inbox):
+        deliver, last = plain(self, topic, inbox), [0.0]
+
+        def later(key, payload):
+            loop = asyncio.get_running_loop()
+            last[0] = max(last[0], loop.time() + rng.uniform(0.0, max_s))
+            delayed[0] += 1
+            loop.call_at(last[0], deliver, key, payload)
+        return later
+
+    monkeypatch.setattr(Bus, "_deliverer", deliverer)
+    return delayed
+
+
+def test_lockstep_gives_the_same_match_twice_and_the_same_as_processes(monkeypatch):
     one = play({})
-    again = play({})
+    with monkeypatch.context() as m:  # the second time on a machine that delivers late and out of step
+        delayed = delayed_delivery(m, 0.03)
+        again = play({})
+    assert delayed[0] > 1000
     for key in ("per_shot", "stereo", "fisheye", "frames", "situations"):
         assert one[key] == again[key], key
     assert one["per_shot"] == play({"launch.processes": True})["per_shot"]
