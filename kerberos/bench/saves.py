@@ -133,8 +133,17 @@ def _oracle(seed: int, shots, on_target: dict, poll: Callable[[], None], progres
                     saved.append(shot.index)
             poll()
         reactions[f"{reaction:g}"] = saved
-    return {"shots": rows, "reaction_saves": reactions, "wall_s": round(time.monotonic() - t0, 1),
-            "cpu_s": round(time.process_time() - c0, 1)}
+    # the shots with robots standing in them, by an oracle that learns a deflection at the touch
+    blind, blind_saved, blind_of = oracle_keeper(cfg, deflection_blind=True), [], []
+    for shot in shots:
+        if on_target[shot.index] and shot.robots:
+            blind_of.append(shot.index)
+            done, _ = play_oracle(cfg, shot, blind, True)
+            if done.outcome.result == "saved":
+                blind_saved.append(shot.index)
+            poll()
+    return {"shots": rows, "reaction_saves": reactions, "blind_saves": blind_saved, "blind_of": blind_of,
+            "wall_s": round(time.monotonic() - t0, 1), "cpu_s": round(time.process_time() - c0, 1)}
 
 
 def run(seed: int = 1, n_shots: int | None = None, progress: Callable[[str, int, int], None] | None = None,

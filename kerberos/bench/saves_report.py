@@ -99,6 +99,7 @@ def summary(result: dict) -> dict:
                         **{name: f"{rows[s['index']]['outcome']}/{rows[s['index']]['end']}"
                            for name, rows in by_keeper.items()}} for s in result["per_shot_suite"]]
     out["oracle_reaction"] = _reactions(oracle, classes)
+    out["oracle_deflection_blind"] = _blind(oracle, keepers, classes)
     out["done_when"] = _done_when(out, classes)
     return out
 
@@ -112,6 +113,26 @@ def _reactions(oracle: dict | None, classes: list[str]) -> dict:
     return {delay: {"saves": len(saved), "on_target": on, "save_rate": _rate(len(saved), on),
                     "classes": {c: sum(cls[i] == c for i in saved) for c in classes}}
             for delay, saved in oracle["reaction_saves"].items()}
+
+
+def _blind(oracle: dict | None, keepers: dict, classes: list[str]) -> dict:
+    """The shots with robots standing in them (deflections): saves of the oracle that learns a
+    deflection only at the touch, beside every keeper's saves of the same shots, per class."""
+    if not oracle or "blind_saves" not in oracle:
+        return {}
+    cls = {r["index"]: r["cls"] for r in oracle["shots"]}
+    of, saved = oracle["blind_of"], set(oracle["blind_saves"])
+    out = {}
+    for c in classes:
+        shots = [i for i in of if cls[i] == c]
+        if not shots:
+            continue
+        row = {"on_target": len(shots), "oracle_deflection_blind": sum(i in saved for i in shots)}
+        for name, data in keepers.items():
+            outcome = {r["index"]: r["outcome"] for r in data["shots"]}
+            row[name] = sum(outcome.get(i) == "saved" for i in shots)
+        out[c] = row
+    return out
 
 
 def _done_when(s: dict, classes: list[str]) -> dict:
@@ -184,6 +205,11 @@ def format_table(s: dict) -> str:
     if s.get("oracle_reaction"):
         lines.append("oracle holding still after the shot, saves / on target: " + ", ".join(
             f"{delay} s {v['saves']}/{v['on_target']}" for delay, v in s["oracle_reaction"].items()))
+    if s.get("oracle_deflection_blind"):
+        lines.append("shots with a robot standing in them, the oracle learning a deflection only at the touch: " + "; ".join(
+            f"{c} {v['oracle_deflection_blind']}/{v['on_target']} (" + ", ".join(
+                f"{k} {v[k]}" for k in v if k not in ("on_target", "oracle_deflection_blind")) + ")"
+            for c, v in s["oracle_deflection_blind"].items()))
     d = s.get("done_when") or {}
     if d:
         lines.append("")

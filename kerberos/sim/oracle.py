@@ -72,11 +72,16 @@ class OracleShot:
 class OracleKeeper:
     """Drives a ``SimKeeper`` from the truth of a ``SimWorld``; see the module docstring."""
 
-    def __init__(self, field_cfg: FieldConfig, robot: RobotConfig, line: BaseLine, reaction_s: float = 0.0) -> None:
+    def __init__(self, field_cfg: FieldConfig, robot: RobotConfig, line: BaseLine, reaction_s: float = 0.0,
+                 deflection_blind: bool = False) -> None:
         """``reaction_s``: after the shot the keeper holds still this long before its plan starts
-        (0: the bound; more: what a keeper that needs that long to see the shot could save)."""
+        (0: the bound; more: what a keeper that needs that long to see the shot could save).
+        ``deflection_blind``: until the ball meets another robot the keeper knows only the path
+        the shot would take without the other robots, and the true one from the touch on (what a
+        keeper that cannot foresee a deflection could save)."""
         self.field, self.robot, self.line = field_cfg, robot, line
         self.reaction_ns = int(round(reaction_s * 1e9))
+        self.deflection_blind = deflection_blind
 
     def start_pose(self, ball_xy_m: tuple[float, float]) -> tuple[float, float, float]:
         y = self.line.bisector_y(*ball_xy_m, self.field.half_goal_width_m)
@@ -143,8 +148,9 @@ class OracleKeeper:
         return plans
 
     def run_plan(self, world: SimWorld, referee: ShotReferee, plan: Plan,
-                 record: bool = False) -> OracleShot:
-        """Play ``plan`` on ``world`` (mutated) until the referee (or certainty) ends the shot."""
+                 record: bool = False, until_touch: bool = False) -> OracleShot:
+        """Play ``plan`` on ``world`` (mutated) until the referee (or certainty) ends the shot;
+        ``until_touch``: or until the ball meets another robot (then the outcome is None)."""
         shot = OracleShot(None, plan, False, 0)  # type: ignore[arg-type]
         next_check = 0
         start_ns = world.t_ns + self.reaction_ns
@@ -155,6 +161,9 @@ class OracleKeeper:
                 shot.kicks += 1
             world.advance_to(world.t_ns + PHYSICS_DT_NS)
             events = world.take_events()
+            if until_touch and any(e.kind == "opponent_touch" for e in events):
+                shot.outcome = referee.update(world.t_ns, world.ball, events)
+                return shot
             if record and (not shot.ball_path or world.t_ns - shot.ball_path[-1][0] >= PATH_SAMPLE_NS):
                 b, (kx, ky, _) = world.ball, world.keeper.pose()
                 shot.ball_path.append((world.t_ns, b.x_m, b.y_m, b.z_m))
@@ -198,6 +207,15 @@ class OracleKeeper:
 
     def _shot(self, world: SimWorld, referee: ShotReferee) -> OracleShot:
         """The shot has been taken: try the plans in copies, play the first that saves."""
+        if self.deflection_blind and (world.opponents or world.extras):
+            return self._blind_shot(world, referee)
+        plan, tried = self._choose(world, referee)
+        final = self.run_plan(world, referee, plan, record=True)
+        final.plans_tried, final.saveable = tried, final.outcome.result == "saved"
+        return final
+
+    def _choose(self, world: SimWorld, referee: ShotReferee) -> tuple[Plan, int]:
+        """The first plan that does not let the shot in (played on copies), and how many were tried."""
         plans = self.plans(world)
         memo = {id(world.board_ticks): []}
         for i, plan in enumerate(plans):
@@ -205,8 +223,21 @@ class OracleKeeper:
             result = self.run_plan(fork, ref, plan)
             if result.outcome.result != "goal" or i == len(plans) - 1:
                 break
+        return plan, i + 1
+
+    def _blind_shot(self, world: SimWorld, referee: ShotReferee) -> OracleShot:
+        """Plan on the path without the other robots; from the ball's first touch of one, anew."""
+        blind = copy.deepcopy(world, {id(world.board_ticks): []})
+        blind.opponents, blind.extras = (), ()
+        plan, tried = self._choose(blind, copy.deepcopy(referee))
+        before = self.run_plan(world, referee, plan, until_touch=True)
+        if before.outcome is not None:  # the ball met no robot (or not before the shot was over)
+            before.plans_tried, before.saveable = tried, before.outcome.result == "saved"
+            return before
+        plan, more = self._choose(world, referee)
         final = self.run_plan(world, referee, plan, record=True)
-        final.plans_tried, final.saveable = i + 1, final.outcome.result == "saved"
+        final.plans_tried, final.saveable = tried + more, final.outcome.result == "saved"
+        final.kicks += before.kicks
         return final
 
 

@@ -17,12 +17,13 @@ from kerberos.sim.suite import SuiteShot
 from kerberos.world.base_line import BaseLine
 
 
-def oracle_keeper(cfg, reaction_s: float = 0.0) -> OracleKeeper:
+def oracle_keeper(cfg, reaction_s: float = 0.0, deflection_blind: bool = False) -> OracleKeeper:
     """The oracle on the seed's straight base line of ``cfg.planner`` (where it stands before a
-    shot); ``reaction_s``: how long it holds still after the shot (``OracleKeeper``)."""
+    shot); ``reaction_s``: how long it holds still after the shot; ``deflection_blind``: it
+    learns a deflection only when the ball meets the robot (``OracleKeeper``)."""
     p, f = cfg.planner, cfg.field
     line = BaseLine(f.our_goal_line_x_m, p.base_line_dist_m, f.half_goal_width_m - p.base_end_margin_m)
-    return OracleKeeper(f, cfg.robot, line, reaction_s)
+    return OracleKeeper(f, cfg.robot, line, reaction_s, deflection_blind)
 
 
 def as_suite(shots) -> list[SuiteShot]:

@@ -54,8 +54,8 @@ def test_the_bench_plays_every_keeper_and_writes_table_json_and_pictures(tmp_pat
 
 
 def test_the_oracle_alone_repeats_itself():
-    one = saves.run(seed=4, n_shots=10, keepers=("oracle",))
-    two = saves.run(seed=4, n_shots=10, keepers=("oracle",))
+    one = saves.run(seed=6, n_shots=10, keepers=("oracle",))
+    two = saves.run(seed=6, n_shots=10, keepers=("oracle",))
     assert one["keepers"]["oracle"]["shots"] == two["keepers"]["oracle"]["shots"]
     assert one["keepers"]["oracle"]["reaction_saves"] == two["keepers"]["oracle"]["reaction_saves"]
     s = saves_report.summary(one)
@@ -66,3 +66,9 @@ def test_the_oracle_alone_repeats_itself():
     late = [set(one["keepers"]["oracle"]["reaction_saves"][f"{d:g}"]) for d in saves.REACTIONS_S]
     assert all(a <= saved for a in late) and all(len(b) <= len(a) for a, b in zip(late, late[1:]))
     assert [s["oracle_reaction"][f"{d:g}"]["saves"] for d in saves.REACTIONS_S] == [len(a) for a in late]
+    # the deflected shot (the stratified ten of seed 6 hold one on target) by the oracle that learns a deflection at the touch
+    blind = one["keepers"]["oracle"]
+    assert blind["blind_of"] and set(blind["blind_saves"]) <= set(blind["blind_of"])
+    row = s["oracle_deflection_blind"]["deflected"]
+    assert row["on_target"] == len(blind["blind_of"]) and row["oracle_deflection_blind"] == len(blind["blind_saves"])
+    assert row["oracle_deflection_blind"] <= row["oracle"]

@@ -11,6 +11,7 @@ from kerberos.sim.oracle_match import oracle_keeper, play_oracle, run_oracle
 from kerberos.sim.replay import replay
 from kerberos.sim.shots import Shot
 from kerberos.sim.suite import SuiteShot, build_suite
+from kerberos.sim.scene import RobotBox
 from kerberos.world.field import FieldConfig
 
 CFG = config.load(None, {})
@@ -106,3 +107,21 @@ def test_run_oracle_takes_plain_shots_too():
     result = run_oracle(CFG, [Shot((-1.0, 0.3, R), (-4.0, 0.0, 0.0), "ground")])
     assert result.shots[0].kind == "ground" and result.shots[0].outcome == "saved"
     assert isinstance(oracle_keeper(CFG), OracleKeeper)
+
+
+def test_blind_to_a_deflection_it_plans_for_the_shot_as_if_the_robot_were_not_there():
+    # seed 2's deflected shot 184: fired at the far post, it clips a robot 1.6 m out and turns
+    # towards the keeper standing in the middle. The oracle, knowing that, stands; blind to it,
+    # it runs for the far post and is beaten when the ball comes back.
+    shot = SuiteShot(0, "deflected", Shot((-0.495, -0.694, R), (-6.091, 2.205, 0.0)),
+                     (RobotBox(-2.854, 0.454, -1.718, 0.45, 0.45, 0.6),))
+    seeing = play_oracle(CFG, shot, oracle_keeper(CFG), True)[0]
+    blind = play_oracle(CFG, shot, oracle_keeper(CFG, deflection_blind=True), True)[0]
+    assert "opponent_touch" in replay(shot, F, CFG.robot).touches
+    assert seeing.outcome.result == "saved" and seeing.plan.target_y_m is None
+    assert blind.outcome.result == "goal" and blind.plans_tried > seeing.plans_tried
+    # with nobody standing there, blind is the oracle itself
+    clear = SuiteShot(0, "scenario", shot.shot)
+    a = play_oracle(CFG, clear, oracle_keeper(CFG), True)[0]
+    b = play_oracle(CFG, clear, oracle_keeper(CFG, deflection_blind=True), True)[0]
+    assert (a.outcome, a.plan, a.keeper_path) == (b.outcome, b.plan, b.keeper_path)
