@@ -93,10 +93,6 @@ class TrackConfig:
     # than 0.15 m a frame, and the sliding fit bends with it (seed 5.2.4); None: suspect_residual_m
     suspect_track_sigmas: float | None = 2.5
     suspect_floor_m: float = 0.06
-    # ... but a track a reset started (a kick's first fixes, its speed known to metres a
-    # second) is not a well-followed one while it has fewer points than this: its own errors
-    # alone gate it, up to reset_residual_m (0: always within suspect_residual_m)
-    suspect_young_points: int = 5
     confirm_cos: float = 0.5  # "the same side": cosine between the two points' residuals
     # two points further apart than a ball this fast could go (plus their errors) are not one
     # ball's: they never confirm each other (a ball placed anew; RoboCup kickers reach ~10 m/s)
@@ -137,8 +133,6 @@ class TrackConfig:
                 self.suspect_track_sigmas > 0 and 0 < self.suspect_floor_m <= self.suspect_residual_m):
             raise ValueError("track: need suspect_track_sigmas > 0 and 0 < suspect_floor_m <= suspect_residual_m, "
                              f"got {self.suspect_track_sigmas} and {self.suspect_floor_m}")
-        if self.suspect_young_points < 0:
-            raise ValueError(f"track.suspect_young_points must not be negative, got {self.suspect_young_points}")
         if self.max_speed_mps is not None and self.max_speed_mps <= 0:
             raise ValueError(f"track.max_speed_mps must be positive (or none), got {self.max_speed_mps}")
         for name in ("late_max_s", "kick_origin_min_speed_mps", "kick_origin_min_span_s", "kick_origin_max_gap_s"):
@@ -259,7 +253,6 @@ class BallTrack:
     def clear(self) -> None:
         self._model.clear()
         self._gate.clear()
-        self._kicked = False  # the track is a reset's (a kick or a deflection), not a first sighting
         self._t_base_ns = 0
         self._last: tuple[int, float, float, float] | None = None  # newest point in the model
         self._window: deque[tuple[float, float, float, float, float]] = deque(maxlen=self.cfg.n_points)
@@ -326,7 +319,6 @@ class BallTrack:
         held_sigma = self._held_sigma_m
         self.clear()
         self.resets += 1
-        self._kicked = True
         for p in points:
             self._append(*p, held_sigma if p == held else sigma_m)
         self._kick_from = origin
@@ -489,8 +481,7 @@ class BallTrack:
         chi2 = sum(w * ((p[1] - f[0]) ** 2 + (p[2] - f[1]) ** 2) for w, p, f in zip(ws, pts, fits))
         scale = max(1.0, chi2 / max(1, 2 * len(pts) - 4))  # two axes, two parameters each
         spread2 = var[0] + var[1] + 2.0 * scale * max(sigma_m, MIN_SIGMA_M) ** 2
-        cap = cfg.reset_residual_m if self._kicked and len(pts) < cfg.suspect_young_points else cfg.suspect_residual_m
-        return min(cap, max(cfg.suspect_floor_m, cfg.suspect_track_sigmas * math.sqrt(spread2)))
+        return min(cfg.suspect_residual_m, max(cfg.suspect_floor_m, cfg.suspect_track_sigmas * math.sqrt(spread2)))
 
     def _append(self, t_ns: int, x_m: float, y_m: float, z_m: float, sigma_m: float) -> None:
         if self._last is None:

@@ -299,36 +299,3 @@ def test_a_deflection_starts_where_the_ball_left_its_old_track(model):
     n_anchor, v = first_ready(0.2)
     assert n_anchor == n_plain - 1
     assert v == pytest.approx((0.0, 4.0), abs=0.05)
-
-
-# seed 1's lob 120 as the RPS had it (2026-12-21): a ball lying at (-1.43, 1.02) under the
-# fisheye, chipped at t = 0 towards the goal at 5.4 m/s and rising; (ms, x, y, z, sigma) in the
-# order the fixes came (a stereo fix reaches the RPS after the fisheye's 20 ms newer one)
-_CHIP_120 = ((21.1, -1.34, 1.069, R, 0.043), (61.0, -1.702, 1.002, 0.266, 0.16), (40.0, -1.622, 1.001, 0.224, 0.11),
-             (101.3, -1.896, 0.99, 0.355, 0.139), (80.1, -1.859, 0.972, 0.331, 0.09),
-             (140.9, -2.138, 0.96, 0.445, 0.115))
-
-
-def test_a_kicks_first_fixes_gate_the_track_by_its_own_errors():
-    """The reset on the chip's first two fixes gives 7.9 m/s, known to metres a second; the next
-    two fixes lie 0.15-0.2 m off that path. Within the track's own errors they join it (and the
-    speed comes down to 5.8 m/s with the next); held against the 0.15 m of a well-followed track, as before
-    ``suspect_young_points``, they waited for a second reset 80 ms later."""
-    def play(cfg):
-        track, seen = BallTrack(cfg, R), []
-        for i in range(25):  # lying still: the fisheye's fixes, and the stereo's 21 ms older after each
-            t = T0_NS - round((0.979 - i * DT) * NS)
-            track.add(t, -1.432, 1.018, R, sigma_m=0.039)
-            if i:
-                track.add(t - 20_900_000, -1.405, 1.022, R, sigma_m=0.13)
-        for ms, x, y, z, sigma in _CHIP_120:
-            track.add(T0_NS + round(ms * 1e6), x, y, z, sigma_m=sigma)
-            seen.append((track.resets, track.held is not None))
-        return track, seen
-    track, seen = play(TrackConfig())
-    assert seen[3:5] == [(1, False), (1, False)] and track.resets == 1
-    assert -7.0 < track.velocity()[0] < -5.0
-    old, seen = play(TrackConfig(suspect_young_points=0))
-    assert seen[3:5] == [(1, True), (1, True)] and old.resets == 2
-    with pytest.raises(ValueError, match="suspect_young_points"):
-        TrackConfig(suspect_young_points=-1)
