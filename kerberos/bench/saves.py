@@ -227,6 +227,8 @@ def _stop(procs, ring_prefixes) -> None:
             p.terminate()
     deadline = time.monotonic() + STOP_GRACE_S
     for p in procs:
+        if p.pid is None:  # never started (the start itself failed): nothing to join
+            continue
         p.join(max(0.0, deadline - time.monotonic()))
         if p.is_alive():
             p.kill()
