@@ -112,6 +112,7 @@ class FisheyeLocator(Actor):
                                        min_area_px=c.vision.fisheye_min_area_px,
                                        min_roundness=c.vision.fisheye_min_roundness,
                                        robots=c.vision.fisheye_robots,
+                                       lines=c.rps.localization.enabled,  # for the RPS's self-localisation
                                        calibration=load_fisheye_calibration(cal) if cal else None)
         self.reader = RingReader(ctx.bus.robot)
 

@@ -32,4 +32,6 @@ class RPSKeeper(Actor):
         # the fixes used and refused by reason (kerberos.world.rps), in its health
         for k, n in self.core.counts.items():
             self.stats.extra[self._figure[k]] = n
+        if msg.source == "fisheye":  # the self-localisation's fits (kerberos.world.localization)
+            self.stats.extra.update(self.core.me.fix.counts)
         return [Out("world_state", state)]

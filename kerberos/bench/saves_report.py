@@ -53,9 +53,9 @@ def _stack_extras(rows: list[dict]) -> dict:
                                    "max": seen[-1] if seen else None,
                                    "never": [r["index"] for r in rows if r.get("placed_seen_s") is None]},
             "staged_s_mean": round(sum(r["staged_s"] for r in rows) / len(rows), 3),
-            "odometry_error_m_max": max((r.get("odometry_error_m", 0.0) for r in rows), default=0.0),
-            "odometry_error_m_last": rows[-1].get("odometry_error_m"),
-            "odometry_error_deg_max": max((r.get("odometry_error_deg", 0.0) for r in rows), default=0.0),
+            "pose_error_m_max": max((r.get("pose_error_m", 0.0) for r in rows), default=0.0),
+            "pose_error_m_last": rows[-1].get("pose_error_m"),
+            "pose_error_deg_max": max((r.get("pose_error_deg", 0.0) for r in rows), default=0.0),
             "reaction": {k: _reaction(rows, k) for k in ("moving_s", "sent_s")}}
 
 
@@ -192,9 +192,9 @@ def format_table(s: dict) -> str:
                      f"worst: {k['sign_changes_per_s_max']} (from the placing on, the stack still on the last "
                      f"shot's ball at first: {k['sign_changes_per_s_max_whole_staging']}); the stack had the placed "
                      f"ball after p50 {k['placed_ball_seen_s']['p50']} s, max {k['placed_ball_seen_s']['max']} s, "
-                     f"never in {k['placed_ball_seen_s']['never'] or 'none'}; staging {k['staged_s_mean']} s; odometry error "
-                     f"max {k['odometry_error_m_max']} m / {k['odometry_error_deg_max']} deg, at the end "
-                     f"{k['odometry_error_m_last']} m")
+                     f"never in {k['placed_ball_seen_s']['never'] or 'none'}; staging {k['staged_s_mean']} s; pose error "
+                     f"max {k['pose_error_m_max']} m / {k['pose_error_deg_max']} deg, at the end "
+                     f"{k['pose_error_m_last']} m")
             rx = k.get("reaction", {})
             if rx.get("moving_s", {}).get("n"):
                 extra += "; after the shot (p50 / p90, on target): " + ", ".join(

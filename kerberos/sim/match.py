@@ -48,7 +48,7 @@ class StackFailed(UserError):
 class Traffic:
     """The stack's traffic as the hall sees it: decisions, controller answers, ball observations, health."""
 
-    TOPICS = ("decision", "odometry", "pan_state", "ball_stereo", "ball_fisheye", "health")
+    TOPICS = ("decision", "odometry", "pan_state", "ball_stereo", "ball_fisheye", "health", "world_state")
 
     def __init__(self, bus: Bus, scorer: Scorer, result: MatchResult) -> None:
         self.scorer, self.result = scorer, result
@@ -74,6 +74,8 @@ class Traffic:
                     self.result.pan_latency_ms = msg.latency_ms
             elif topic == "health":
                 self.health[msg.actor] = msg
+            elif topic == "world_state":
+                self.scorer.on_world_state(msg)
             else:
                 self.scorer.on_observation(msg)
             self.changed.set()

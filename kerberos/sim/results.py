@@ -52,6 +52,9 @@ class MatchResult:
     vision_points: dict = field(default_factory=dict)  # per camera: (distance, motion, relative error) of each fix
     robot_build: dict = field(default_factory=dict)  # the hall's true robot against the drawing (tolerances)
     pan_latency_ms: float | None = None  # the pan board's latency as the stack measured it (its last pan state)
+    # the keeper's pose in the RPS against the truth at each fisheye frame's capture: (error m, error deg)
+    # of the pose the RPS uses (odometry corrected by the lines) and of the odometry alone
+    pose_errors: list = field(default_factory=list)
 
     def summary(self) -> dict:
         n = Counter(s.outcome for s in self.shots)
@@ -76,7 +79,19 @@ class MatchResult:
                           "on_target": s.on_target, "duration_s": round(s.duration_s, 3)} for s in self.shots],
             "health": self.health, "board_crc_errors": self.board_errors,
             "vision": self.vision, "robot_build": self.robot_build, "pan_latency_ms": self.pan_latency_ms,
+            "self_pose": self._self_pose(),
         }
+
+    def _self_pose(self) -> dict:
+        """Where the stack thinks the keeper is against where it is (seed 4.4.1, 7.2.1), over every
+        fisheye frame's state: the RPS's pose (odometry corrected by the field's lines) and the
+        odometry alone."""
+        e = np.asarray(self.pose_errors, float).reshape(-1, 4)
+        out = {"n": int(len(e))}
+        for k, (i, j) in {"rps": (0, 1), "odometry": (2, 3)}.items():
+            out[k] = {"error_m": {**_percentiles(e[:, i], (50, 95)), "max": round(float(e[:, i].max()), 4) if len(e) else None},
+                      "error_deg": {**_percentiles(e[:, j], (50, 95)), "max": round(float(e[:, j].max()), 3) if len(e) else None}}
+        return out
 
     def _control_loop(self) -> dict:
         """The period of the stack's output, the wheel commands as the board received them
@@ -148,6 +163,16 @@ def format_table(s: dict) -> str:
         rows.append(("RPS fixes used / refused",
                      f"{fixes.get('used', 0)} ({fixes.get('late', 0)} late) / {refused or 'none'}; "
                      f"no ball in {fixes.get('unseen', 0)}, track restarted on still floor fixes {fixes.get('still_floor', 0)}"))
+    sp = s.get("self_pose")
+    if sp and sp["n"]:
+        for k, label in (("rps", "keeper pose error (RPS: odometry + lines)"), ("odometry", "keeper pose error (odometry alone)")):
+            e, d = sp[k]["error_m"], sp[k]["error_deg"]
+            rows.append((f"{label} m p50/p95/max", f"{m(e['p50'])} / {m(e['p95'])} / {m(e['max'])}; "
+                                                   f"deg {d['p50']:.2f} / {d['p95']:.2f} / {d['max']:.2f}"))
+        fits = s["health"].get("rps", {}).get("figures", {})
+        if "fits_used" in fits:
+            rows.append(("  line fits used / refused / none / reopened",
+                         " / ".join(str(int(fits.get(k, 0))) for k in ("fits_used", "fits_refused", "fits_none", "reopened"))))
     if s.get("pan_latency_ms") is not None:
         lost = s.get("robot_build", {}).get("pan_lost_steps", 0)
         rows.append(("pan latency ms as measured / steps lost", f"{s['pan_latency_ms']:.1f} / {lost}"))

@@ -18,6 +18,9 @@ from kerberos.sim.results import MatchResult
 from kerberos.sim.tolerances import TrueRobot
 from kerberos.sim.vision_stats import MAX_RANGE_M, CameraStats, bearing_error_deg
 from kerberos.sim.world import Truth, ball_in_robot_frame
+from kerberos.world.geometry import wrap_angle
+from kerberos.world.localization import OdometryFix
+from kerberos.world.planner import base_pose
 
 AIRBORNE_M = 0.05  # ball centre this far above rolling height: in the air
 TRUTH_KEPT = 4096  # frames of truth remembered before old ones are forgotten
@@ -32,6 +35,8 @@ class Scorer:
         self._head = cfg.robot.T_robot_head(0.0)[:3, 3]  # on the pan axis: the same for any pan
         self.stats = {"stereo": CameraStats(), "fisheye": CameraStats()}
         self._eligible: dict[tuple[str, int], bool] = {}
+        home = base_pose(cfg.field, cfg.planner)
+        self._home = (home.x_m, home.y_m)  # the pivot of the RPS's odometry correction
 
     def remember(self, camera: str, t_ns: int, truth: Truth) -> None:
         self._truth[(camera, t_ns)] = truth
@@ -71,6 +76,20 @@ class Scorer:
         self._eligible.clear()
         self.result.vision = {k: v.summary() for k, v in self.stats.items()}
         self.result.vision_points = {k: v.points() for k, v in self.stats.items()}
+
+    def on_world_state(self, state) -> None:
+        """The keeper's pose in a state a fisheye frame caused, against the truth at its capture."""
+        if state.obs_source != "fisheye":
+            return
+        truth = self._truth.get(("fisheye", state.t_ns))
+        if truth is None:
+            return
+        x, y, th = truth.keeper_pose
+        odo = OdometryFix.invert((state.odom_fix_x_m, state.odom_fix_y_m, state.odom_fix_theta_rad), self._home,
+                                 (state.self_x_m, state.self_y_m, state.self_theta_rad))
+        self.result.pose_errors.append((
+            math.hypot(state.self_x_m - x, state.self_y_m - y), abs(math.degrees(wrap_angle(state.self_theta_rad - th))),
+            math.hypot(odo[0] - x, odo[1] - y), abs(math.degrees(wrap_angle(odo[2] - th)))))
 
     def on_observation(self, obs) -> None:
         cam = "left" if obs.source == "stereo" else "fisheye"

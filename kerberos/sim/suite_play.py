@@ -121,7 +121,7 @@ class SuitePlay(MatchPlay):
     async def _play_shot(self, index: int, shot) -> ShotRecord:
         stage = await self._stage(shot)
         rec, stats = await self._shot(index, shot)
-        odo = {k: stage.pop(k) for k in ("odometry_error_m", "odometry_error_deg") if k in stage}
+        odo = {k: stage.pop(k) for k in ("pose_error_m", "pose_error_deg") if k in stage}
         whole = {k: stage.pop(f"whole_{k}") for k in WHOLE_STAGING_KEYS}
         self.shot_stats[shot.index] = {**stats, **odo, "staged_s": stage.pop("staged_s"),
                                        "placed_seen_s": stage.pop("placed_seen_s"), "sign_changes_per_s": stage,
@@ -171,15 +171,15 @@ class SuitePlay(MatchPlay):
         return {**{k: v.most_in_a_second() for k, v in watches.items()},
                 **{f"whole_{k}": v.most_in_a_second() for k, v in whole.items()},
                 "placed_seen_s": None if taken_ns is None else round((taken_ns - t0) / 1e9, 3),
-                "staged_s": round((t - t0) / 1e9, 3), **self._odometry_error(last, x, y, th)}
+                "staged_s": round((t - t0) / 1e9, 3), **self._pose_error(last, x, y, th)}
 
     @staticmethod
-    def _odometry_error(last, x: float, y: float, th: float) -> dict:
-        """How far the stack's keeper (its last world state) is from where it is (odometry drifts, 7.1)."""
+    def _pose_error(last, x: float, y: float, th: float) -> dict:
+        """How far the stack's keeper (its last world state: odometry corrected by the lines) is from where it is (7.1, 7.2.1)."""
         if last is None:
             return {}
-        return {"odometry_error_m": round(math.hypot(last.self_x_m - x, last.self_y_m - y), 4),
-                "odometry_error_deg": round(math.degrees(abs(wrap_angle(last.self_theta_rad - th))), 2)}
+        return {"pose_error_m": round(math.hypot(last.self_x_m - x, last.self_y_m - y), 4),
+                "pose_error_deg": round(math.degrees(abs(wrap_angle(last.self_theta_rad - th))), 2)}
 
     async def _shot(self, index: int, shot) -> tuple[ShotRecord, dict]:
         w, cfg, lock, keeper = self.world, self.cfg, self.hall.world_lock, self.hall.keeper

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from dataclasses import MISSING, dataclass, field
 
+import numpy as np
+
 _BIG = 1e9
 _T_MAX = 2**63 - 1
 
@@ -42,6 +44,21 @@ def named(max_entries: int = 32):
 def points(max_entries: int = 8, limit: float = 100.0):
     """Points in a plane, ``((x, y), ...)``, finite, each coordinate within +-``limit``."""
     return field(default=(), metadata={"max_entries": max_entries, "range": (-limit, limit), "points": True})
+
+
+MAX_LINE_POINTS = 160
+
+
+def pack_points_mm(xy_m) -> bytes:
+    """Points (n, 2) in metres as little-endian int16 millimetres (within +-32.7 m)."""
+    a = np.clip(np.rint(np.asarray(xy_m, np.float64).reshape(-1, 2) * 1000.0), -32767, 32767)
+    return a.astype("<i2").tobytes()
+
+
+def unpack_points_mm(data: bytes):
+    """The (n, 2) float64 metres of ``pack_points_mm``; a trailing partial point is ignored."""
+    n = len(data) // 4
+    return np.frombuffer(data[:4 * n], "<i2").reshape(n, 2).astype(np.float64) / 1000.0
 
 
 def POS():  # noqa: N802 - reads like a unit
@@ -154,6 +171,11 @@ class BallObservation:
     # fisheye: the robots seen in the same frame (seed 7.2: "the positions of other robots can be
     # very useful"), each the floor point of its footprint's centre, robot-local, nearest first
     obstacles_xy_m: tuple[tuple[float, float], ...] = points(8)
+    # fisheye: floor points of the field's white lines in the same frame, robot-local (seed 4.4.1:
+    # "the local view of the lines of the field", for the RPS's self-localisation): little-endian
+    # int16 (x, y) pairs in millimetres, at most 160 (``pack_points_mm``; a tuple of tuples of
+    # floats cost 1.1 ms to encode and decode, these bytes nothing)
+    lines_xy_mm: bytes = field(default=b"", metadata={"max_len": 4 * MAX_LINE_POINTS})
 
 
 @dataclass(frozen=True, slots=True)
@@ -243,6 +265,12 @@ class WorldState:
     # other robots on the field (the RPS's "evils" and "goods", 5.1: one list, no team told apart),
     # field coordinates, from the fisheye's newest frame while it is younger than rps.obstacle_ttl_s
     obstacles_xy_m: tuple[tuple[float, float], ...] = points(8)
+    # the odometry's frame to the field's (kerberos.world.localization.OdometryFix, about the
+    # keeper's home): the self pose above is corrected by it; the drive's targets are sent back
+    # through it, into the frame the drive's odometry counts in
+    odom_fix_x_m: float = rng(-100.0, 100.0, default=0.0)
+    odom_fix_y_m: float = rng(-100.0, 100.0, default=0.0)
+    odom_fix_theta_rad: float = rng(-10.0, 10.0, default=0.0)
 
 
 # --- decisions and commands -------------------------------------------------------------

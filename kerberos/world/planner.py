@@ -38,6 +38,7 @@ from kerberos.world.drive import Pose
 from kerberos.world.field import FieldConfig
 from kerberos.world.geometry import wrap_angle
 from kerberos.world.intercept import Crossing, cover_y, shot_crossing
+from kerberos.world.localization import OdometryFix
 from kerberos.world.messages import Decision, DriveCommand, KickCommand, PanCommand, WorldState
 from kerberos.world.robot import RobotConfig
 
@@ -291,6 +292,8 @@ class Planner:
         self.project = cfg.behaviour == "project"
         self.table = TABLES[cfg.behaviour]
         self.line = base_line(field_cfg, cfg)
+        home = base_pose(field_cfg, cfg)
+        self.home_xy_m = (home.x_m, home.y_m)  # the pivot of the RPS's odometry correction (its start)
         self.base_x_m = self.line.x_m
         self.base_half_m = self.line.half_length_m
         self.behind_x_m = field_cfg.our_goal_line_x_m - cfg.behind_goal_dist_m
@@ -334,10 +337,13 @@ class Planner:
             situation=self.situation, target_x_m=target.x_m, target_y_m=target.y_m,
             intercept_t_s=min(target.intercept_t_s, 1000.0), kick=kick, pan_target_rad=pan,
             drive_mode=target.mode, **cause)
+        # the drive steers by its own odometry: the target goes into that frame (the RPS's correction)
+        fix = (state.odom_fix_x_m, state.odom_fix_y_m, state.odom_fix_theta_rad)
+        dx, dy, dth = OdometryFix.invert(fix, self.home_xy_m, (target.x_m, target.y_m, HEADING_RAD))
         return PlannerOutput(
             decision=decision,
-            drive=DriveCommand(t_ns=now_ns, target_x_m=target.x_m, target_y_m=target.y_m,
-                               target_theta_rad=HEADING_RAD, mode=target.mode, max_speed_mps=speed, **cause),
+            drive=DriveCommand(t_ns=now_ns, target_x_m=dx, target_y_m=dy,
+                               target_theta_rad=dth, mode=target.mode, max_speed_mps=speed, **cause),
             pan=PanCommand(t_ns=now_ns, target_rad=pan, count_offset_rad=state.pan_offset_rad, **cause),
             kick=None if kick == "none" else KickCommand(t_ns=now_ns, kicker=kick, duration_ms=duration, **cause))
 

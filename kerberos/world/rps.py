@@ -17,9 +17,10 @@ from dataclasses import dataclass, field
 
 from kerberos.world.field import FieldConfig
 from kerberos.world.geometry import wrap_angle
-from kerberos.world.messages import BallObservation, Odometry, PanState, TeamBall, WorldState
+from kerberos.world.messages import BallObservation, Odometry, PanState, TeamBall, WorldState, unpack_points_mm
 from kerberos.world.robot import RobotConfig
 from kerberos.world.ball_track import BallTrack, TrackConfig
+from kerberos.world.localization import FieldLineMap, LocalizationConfig, OdometryFix, fit_pose
 
 _NS = 1_000_000_000
 NO_CAUSE = ("none", 0, 0)  # (camera, seq, capture t_ns) of a state no frame caused
@@ -73,6 +74,8 @@ class RPSConfig:
     odom_max_extrapolation_s: float = 0.2  # past the newest odometry, dead-reckon this long at most
     self_ttl_s: float = 0.5  # odometry older than this: the keeper is lost
     track: TrackConfig = field(default_factory=TrackConfig)
+    # the keeper's pose corrected by the field's lines in the fisheye (seed 4.4.1, 7.2.1)
+    localization: LocalizationConfig = field(default_factory=LocalizationConfig)
 
     def __post_init__(self) -> None:
         if self.state_ball not in STATE_BALLS:
@@ -131,7 +134,9 @@ class RPSSelf:
     """The keeper itself (5.1.5) from odometry, with a short pose history.
 
     The locators report robot-local positions measured at a frame's capture time, so the
-    pose used to make them global must be the pose at that time, not the newest one.
+    pose used to make them global must be the pose at that time, not the newest one. The
+    history is the odometry's own (``odometry_at``); ``pose_at`` is on the field, through the
+    correction the field's lines give (``fix``, ``kerberos.world.localization``).
     """
 
     def __init__(self, start_pose: tuple[float, float, float], cfg: RPSConfig) -> None:
@@ -139,6 +144,7 @@ class RPSSelf:
         self._t: list[int] = []
         self._pose: list[tuple[float, float, float]] = []  # theta unwrapped for interpolation
         self.v_mps = self.omega_radps = 0.0
+        self.fix = OdometryFix(start_pose[:2], cfg.localization)
 
     def update(self, msg: Odometry) -> bool:
         """Append one odometry sample; older than the newest ones are dropped (False)."""
@@ -146,7 +152,9 @@ class RPSSelf:
             return False
         theta = msg.theta_rad
         if self._pose:
-            theta = self._pose[-1][2] + wrap_angle(msg.theta_rad - self._pose[-1][2])
+            last = self._pose[-1]
+            theta = last[2] + wrap_angle(msg.theta_rad - last[2])
+            self.fix.drove(math.hypot(msg.x_m - last[0], msg.y_m - last[1]), theta - last[2])
         self._t.append(msg.t_ns)
         self._pose.append((msg.x_m, msg.y_m, theta))
         self.v_mps, self.omega_radps = msg.v_mps, msg.omega_radps
@@ -158,7 +166,11 @@ class RPSSelf:
         return not self._t or (now_ns - self._t[-1]) / _NS > self._cfg.self_ttl_s
 
     def pose_at(self, t_ns: int) -> tuple[float, float, float]:
-        """(x_m, y_m, theta_rad) at ``t_ns``: interpolated, or dead-reckoned a short while."""
+        """(x_m, y_m, theta_rad) on the field at ``t_ns``."""
+        return self.fix.to_field(self.odometry_at(t_ns))
+
+    def odometry_at(self, t_ns: int) -> tuple[float, float, float]:
+        """The odometry's pose at ``t_ns``: interpolated, or dead-reckoned a short while."""
         if not self._t:
             return self._start
         i = bisect.bisect_right(self._t, t_ns)
@@ -190,6 +202,7 @@ class RPS:
         self.field, self.robot, self.cfg = field, robot, cfg
         self.ball = RPSBall(cfg.ball_ttl_s, BallTrack(cfg.track, field.ball_radius_m))
         self.me = RPSSelf(tuple(start_pose), cfg)
+        self.lines = FieldLineMap(field, cfg.localization.map_res_m) if cfg.localization.enabled else None
         self.pan_rad = robot.pan_home_rad
         self.pan_offset_rad = 0.0  # the pan board's count less the head's angle, by the stereo locator
         self.counts = {"used": 0, "unseen": 0, "overridden": 0, "untrusted": 0, "stale": 0, "late": 0,
@@ -219,12 +232,21 @@ class RPS:
         if msg.source == "stereo":
             self.pan_offset_rad = msg.pan_offset_rad
         else:
+            self._localize(msg)
             self.obstacles = (msg.t_ns, self._on_field(msg.t_ns, msg.obstacles_xy_m))
         used = msg.seen and self._merge(msg)
         if not msg.seen:
             self.counts["unseen"] += 1
         cause = (msg.cause_camera, msg.cause_seq, msg.cause_t_ns)
         return self._publish(msg.t_ns, now_ns, msg.source, msg.frame_seq, observed=used, cause=cause)
+
+    def _localize(self, msg: BallObservation) -> None:
+        """Correct the odometry by the field's lines the fisheye saw (seed 4.4.1)."""
+        if self.lines is None or not msg.lines_xy_mm or self.me.lost(msg.t_ns):
+            return
+        odo = self.me.odometry_at(msg.t_ns)
+        fit = fit_pose(self.lines, unpack_points_mm(msg.lines_xy_mm), self.me.fix.to_field(odo), self.cfg.localization)
+        self.me.fix.update(odo, fit)
 
     def state(self, now_ns: int, obs_source: str = "none", obs_seq: int = 0) -> WorldState:
         """The state at ``now_ns`` with the ball predicted (e.g. on a timer); no frame caused it."""
@@ -382,7 +404,7 @@ class RPS:
             self_x_m=_clamp(x, _POS_LIMIT), self_y_m=_clamp(y, _POS_LIMIT), self_theta_rad=th,
             self_v_mps=_clamp(self.me.v_mps, _VEL_LIMIT), pan_rad=float(self.pan_rad - self.pan_offset_rad),
             pan_offset_rad=self.pan_offset_rad, obstacles_xy_m=self._obstacles_now(now_ns),
-            cause_camera=cause[0], cause_seq=cause[1], cause_t_ns=cause[2])
+            cause_camera=cause[0], cause_seq=cause[1], cause_t_ns=cause[2], **self._fix_fields())
 
     def _publish(self, t_ns: int, now_ns: int, obs_source: str, obs_seq: int,
                  observed: bool, cause: tuple[str, int, int]) -> WorldState:
@@ -415,7 +437,11 @@ class RPS:
             self_x_m=_clamp(x, _POS_LIMIT), self_y_m=_clamp(y, _POS_LIMIT), self_theta_rad=th,
             self_v_mps=_clamp(self.me.v_mps, _VEL_LIMIT), pan_rad=float(self.pan_rad - self.pan_offset_rad),
             pan_offset_rad=self.pan_offset_rad, obstacles_xy_m=self._obstacles_now(now_ns),
-            cause_camera=cause[0], cause_seq=cause[1], cause_t_ns=cause[2], **unc)
+            cause_camera=cause[0], cause_seq=cause[1], cause_t_ns=cause[2], **unc, **self._fix_fields())
+
+    def _fix_fields(self) -> dict:
+        dx, dy, dth = self.me.fix.correction
+        return dict(odom_fix_x_m=_clamp(dx, _POS_LIMIT), odom_fix_y_m=_clamp(dy, _POS_LIMIT), odom_fix_theta_rad=dth)
 
 
 _VAR_LIMIT = 1e4  # WorldState variance range

@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 
 from kerberos.world.field import Color, FieldConfig
-from kerberos.world.messages import BallObservation
+from kerberos.world.messages import MAX_LINE_POINTS, BallObservation, pack_points_mm
 from kerberos.world.robot import RobotConfig
 from kerberos.world.vision import fisheye as fe
 from kerberos.world.vision import stereo as st
@@ -26,6 +26,7 @@ from kerberos.world.vision.fisheye_calib import FisheyeCalibration
 
 
 _OPEN_KERNEL = np.ones((3, 3), np.uint8)
+_LINE_KERNEL = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (9, 9))
 
 
 def not_seen(source: str, t_ns: int, seq: int, bearing_rad: float = 0.0, area_px: int = 0,
@@ -178,7 +179,8 @@ class FisheyeBallLocator:
                  calibration: FisheyeCalibration | None = None, robots: bool = True,
                  robot_table: ColorTable | None = None, robot_min_area_px: int = 12,
                  robot_half_size_m: float = 0.225, robot_merge_m: float = 0.45, robot_range_m: float = 6.0,
-                 robot_body_margin_m: float = 0.05) -> None:
+                 robot_body_margin_m: float = 0.05, lines: bool = True, line_range_m: float = 4.0,
+                 line_contrast: float = 40.0, line_max_points: int = MAX_LINE_POINTS) -> None:
         """``air_radius`` (ratio, pixels): a blob whose radius (sqrt(area / pi)) is more than
         ratio times a floor ball's at its floor point plus the pixels is a ball in the air, placed
         by its size. Measured: rendered balls on the floor are within 3 % of the expected radius
@@ -192,7 +194,13 @@ class FisheyeBallLocator:
         table calibrated for the ball need not know them) blobs of ``robot_min_area_px`` or more
         after an opening, whose floor lies within ``robot_range_m``, not seeing the own body (its
         top face grown by ``robot_body_margin_m``); a robot's centre ``robot_half_size_m`` (half the
-        rules' 45 cm side) behind its nearest edge."""
+        rules' 45 cm side) behind its nearest edge.
+
+        ``lines``: also the floor points of the field's white lines within ``line_range_m``
+        (``line_points``), at most ``line_max_points``, for the RPS's self-localisation
+        (``kerberos.world.localization``): pixels brighter in their darkest channel (white, not
+        the carpet's green, a goal's blue or the ball's orange) than the opening of a 9 x 9 disc
+        around them by ``line_contrast`` (a top-hat: a thin bright line, not a wide white wall)."""
         self.robot, self.field = robot, field
         # a calibrated OpenCV model and pose, or the drawing's; the seed's polar model
         # replaces only the last step (pixel -> floor point), masks come from the model
@@ -216,14 +224,15 @@ class FisheyeBallLocator:
         self.metres_per_px = fe.ground_metres_per_pixel(ground)
         self.sr_per_px = fe.solid_angle_per_pixel(rays)
         self._origin = origin
-        self.robots = robots
+        self.robots, self.lines = robots, lines
         self._robot_args = (robot_min_area_px, robot_half_size_m, robot_merge_m)
-        if robots:
+        self._line_contrast, self._line_max = line_contrast, line_max_points
+        if robots or lines:
             # a robot is black with its team's marker band around it: both, so that the band does
             # not split it into two blobs (the part above the band maps to floor far behind it)
             t = robot_table or ColorTable.from_hsv()
             self._dark_lut = np.maximum.reduce([t.color_lut(c) for c in (Color.BLACK, Color.CYAN, Color.MAGENTA)])
-            floor, on_floor = fe.ground_points(rays, origin, 0.0, robot_range_m)
+            floor, on_floor = fe.ground_points(rays, origin, 0.0, max(robot_range_m, line_range_m))
             # the own body, seen from above the lens: a ray that meets the body's top face within
             # its footprint (grown by the margin) sees the body, never the floor beyond
             top, _ = fe.ground_points(rays, origin, robot.body_height_m, robot_range_m)
@@ -233,7 +242,10 @@ class FisheyeBallLocator:
             usable = lens & on_floor & ~own
             self._floor_xy = np.where(usable[..., None], floor, 0.0).astype(np.float32)
             self._floor_range = np.where(usable, np.hypot(floor[..., 0], floor[..., 1]), np.inf).astype(np.float32)
-            self._robot_valid = usable.astype(np.uint8)
+            self._robot_valid = (usable & (self._floor_range <= robot_range_m)).astype(np.uint8)
+            line_px = usable & (self._floor_range <= line_range_m)
+            self._line_flat = np.flatnonzero(line_px)  # row-major order
+            self._line_xy = self._floor_xy.reshape(-1, 2)[self._line_flat]  # (k, 2)
 
     def _in_body(self, x_m, y_m):
         with np.errstate(invalid="ignore"):
@@ -263,11 +275,31 @@ class FisheyeBallLocator:
         dark = cv2.morphologyEx(dark, cv2.MORPH_OPEN, _OPEN_KERNEL)
         return fe.robot_footprints(dark, self._floor_xy, self._floor_range, *self._robot_args, max_robots=8)
 
+    def line_points(self, img: np.ndarray) -> np.ndarray:
+        """Floor points (robot frame, (k, 2) float32) of the white lines in one fisheye image,
+        at most ``line_max_points``, spread evenly over the line pixels found."""
+        if not self.lines:
+            return np.empty((0, 2), np.float32)
+        b, g, r = cv2.split(img)
+        darkest = cv2.min(cv2.min(b, g), r)  # (numpy's min over the channels takes 30 times as long)
+        hat = cv2.morphologyEx(darkest, cv2.MORPH_TOPHAT, _LINE_KERNEL)
+        on = np.flatnonzero(np.take(hat, self._line_flat) > self._line_contrast)
+        if len(on) > self._line_max:
+            on = on[np.linspace(0, len(on) - 1, self._line_max).astype(np.intp)]
+        return self._line_xy[on]
+
     def locate(self, img: np.ndarray, t_ns: int, seq: int) -> BallObservation:
-        """The ball and the other robots (``robot_positions``) in one fisheye image."""
+        """The ball, the other robots (``robot_positions``) and the lines (``line_points``) in one
+        fisheye image."""
         obs = self.locate_ball(img, t_ns, seq)
         found = self.robot_positions(img)
-        return dataclasses.replace(obs, obstacles_xy_m=found) if found else obs
+        lines = self.line_points(img)
+        extra = {}
+        if found:
+            extra["obstacles_xy_m"] = found
+        if len(lines):
+            extra["lines_xy_mm"] = pack_points_mm(lines)
+        return dataclasses.replace(obs, **extra) if extra else obs
 
     def locate_ball(self, img: np.ndarray, t_ns: int, seq: int) -> BallObservation:
         """Ball from one fisheye image (H, W, 3) BGR uint8.

@@ -263,3 +263,28 @@ def test_fisheye_finds_the_other_robots_on_rendered_frames(robot, field, table, 
         assert len(found) == len(boxes)
     off = FisheyeBallLocator(robot, field, table, robots=False)
     assert off.locate(fish, 9, seq=9).obstacles_xy_m == ()
+
+
+def test_fisheye_lines_place_the_keeper_on_rendered_frames(robot, field, table, fisheye):
+    """The white lines' floor points of rendered fisheye frames, fitted to the field's lines
+    (kerberos.world.localization), give the keeper's pose from a prior 10-20 cm and degrees off."""
+    from kerberos.sim.render import Renderer
+    from kerberos.sim.scene import Scene
+    from kerberos.world.localization import FieldLineMap, LocalizationConfig, fit_pose
+
+    renderer = Renderer(field, robot, seed=5)
+    lines, cfg = FieldLineMap(field), LocalizationConfig()
+    fish = np.empty((400, 400, 3), np.uint8)
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        keeper = (-4.15 + rng.uniform(-0.1, 0.4), rng.uniform(-1.0, 1.0), math.pi / 2 + rng.uniform(-0.3, 0.3))
+        renderer.render_fisheye(Scene((-2.0, -0.5, 0.11), (0.0, 0.0, 0.0), keeper), fish)
+        pts = fisheye.line_points(fish)
+        assert 40 <= len(pts) <= 160
+        prior = (keeper[0] + 0.15 * rng.choice((-1, 1)), keeper[1] + 0.1 * rng.choice((-1, 1)),
+                 keeper[2] + math.radians(2.0))
+        fit = fit_pose(lines, pts.astype(np.float64), prior, cfg)
+        assert fit is not None
+        assert math.hypot(fit.x_m - keeper[0], fit.y_m - keeper[1]) < 0.03, (keeper, fit)
+        assert abs(math.degrees(fit.theta_rad - keeper[2])) < 1.0
+    assert FisheyeBallLocator(robot, field, table, lines=False).line_points(fish).shape == (0, 2)
