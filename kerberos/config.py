@@ -102,8 +102,15 @@ class SimConfig:
     # what the stack is told of this robot and light (kerberos.sim.team_calibration): "auto", calibrated as a
     # team does (the shipped files of build 2001, else calibrated at the start); "none", vision.* as they are
     calibration: str = "auto"
+    # the keeper put down this far off its base position (a seeded direction) and turned this much:
+    # what odometry alone never learns (seed 4.4.1); 0 by default, so that the suites stay as they were
+    placement_error_m: float = 0.0
+    placement_error_deg: float = 0.0
 
     def __post_init__(self) -> None:
+        if self.placement_error_m < 0 or self.placement_error_m > 1.0 or abs(self.placement_error_deg) > 45.0:
+            raise ConfigError("sim.placement_error_m must be in [0, 1] and sim.placement_error_deg within +-45, got "
+                              f"{self.placement_error_m}, {self.placement_error_deg}")
         if self.shots < 1:
             raise ConfigError(f"sim.shots must be at least 1, got {self.shots}")
         if self.calibration not in ("auto", "none"):

@@ -64,7 +64,11 @@ class Hall:
         self.body = TrueRobot.draw(c.robot, c.sim.robot_seed) if c.sim.tolerances else TrueRobot.exact(c.robot)
         self.stamp = self.body.clocks.make_stamper()  # each camera's own clock
         start = base_pose(c.field, c.planner)  # the referee puts the keeper on its base position
-        self.keeper = SimKeeper(c.robot, c.field, (start.x_m, start.y_m, start.theta_rad), self.t0_ns, body=self.body)
+        # ... by hand, as near as a person does (sim.placement_error_*: 0 by default); the stack is not told
+        way = float(np.random.default_rng([c.sim.seed, 441]).uniform(0.0, 2.0 * np.pi))
+        put = (start.x_m + c.sim.placement_error_m * np.cos(way), start.y_m + c.sim.placement_error_m * np.sin(way),
+               start.theta_rad + np.radians(c.sim.placement_error_deg))
+        self.keeper = SimKeeper(c.robot, c.field, tuple(float(v) for v in put), self.t0_ns, body=self.body)
         # opponents stand on the flanks of our half: in the cameras' view, out of most shooting lanes
         opp = tuple(RobotBox(float(self.rng.uniform(-1.0, 2.0)),
                              float(self.rng.choice((-1.0, 1.0)) * self.rng.uniform(1.0, 2.1)),

@@ -108,7 +108,10 @@ class MipFloor:
         for k in range(levels):
             row = 2 * self.height - ((2 * self.height) >> k)
             atlas[row:row + tex.shape[0], :tex.shape[1]] = pack_bgr(tex.reshape(-1, 3)).reshape(tex.shape[:2])
-            tex = cv2.pyrDown(tex)
+            # each texel of the next level the mean of the 2 x 2 it covers: the sampler takes coarse
+            # texel k for fine texels 2k and 2k + 1 (cv2.pyrDown centres it on 2k, which drew every
+            # distant line half a coarse texel off: 0.5 cm at the next level, 1.5 and 3.5 cm beyond)
+            tex = cv2.resize(tex, (tex.shape[1] // 2, tex.shape[0] // 2), interpolation=cv2.INTER_AREA)
         self.atlas = atlas.ravel()
         # level k is chosen when the footprint is between 2^(k-1/2) and 2^(k+1/2) texels
         self.bins = [np.float32(2.0 ** (k - 0.5)) for k in range(1, levels)]

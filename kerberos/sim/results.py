@@ -52,8 +52,8 @@ class MatchResult:
     vision_points: dict = field(default_factory=dict)  # per camera: (distance, motion, relative error) of each fix
     robot_build: dict = field(default_factory=dict)  # the hall's true robot against the drawing (tolerances)
     pan_latency_ms: float | None = None  # the pan board's latency as the stack measured it (its last pan state)
-    # the keeper's pose in the RPS against the truth at each fisheye frame's capture: (error m, error deg)
-    # of the pose the RPS uses (odometry corrected by the lines) and of the odometry alone
+    # the keeper's pose in the RPS against the truth at each fisheye frame's capture: (capture s, error m,
+    # error deg) of the pose the RPS uses (odometry corrected by the lines), then (m, deg) of the odometry alone
     pose_errors: list = field(default_factory=list)
 
     def summary(self) -> dict:
@@ -86,9 +86,9 @@ class MatchResult:
         """Where the stack thinks the keeper is against where it is (seed 4.4.1, 7.2.1), over every
         fisheye frame's state: the RPS's pose (odometry corrected by the field's lines) and the
         odometry alone."""
-        e = np.asarray(self.pose_errors, float).reshape(-1, 4)
+        e = np.asarray(self.pose_errors, float).reshape(-1, 5)
         out = {"n": int(len(e))}
-        for k, (i, j) in {"rps": (0, 1), "odometry": (2, 3)}.items():
+        for k, (i, j) in {"rps": (1, 2), "odometry": (3, 4)}.items():
             out[k] = {"error_m": {**_percentiles(e[:, i], (50, 95)), "max": round(float(e[:, i].max()), 4) if len(e) else None},
                       "error_deg": {**_percentiles(e[:, j], (50, 95)), "max": round(float(e[:, j].max()), 3) if len(e) else None}}
         return out
@@ -218,7 +218,36 @@ def draw_report(result: MatchResult, field: FieldConfig, path: Path, px_per_m: i
     text = (f"shots {summ['shots']}  saves {summ['saves']}  goals {summ['goals']}  off target {summ['off_target']}"
             f"  |  green saved, red goal, grey off target, blue keeper")
     cv2.putText(img, text, (10, h - 14), cv2.FONT_HERSHEY_SIMPLEX, 0.5, white, 1, cv2.LINE_AA)
-    cv2.imwrite(str(path), np.vstack([img, _error_panel(result, w)]))
+    panels = [img, _error_panel(result, w)]
+    if result.pose_errors:
+        panels.append(_pose_panel(result, w))
+    cv2.imwrite(str(path), np.vstack(panels))
+
+
+def _pose_panel(result: MatchResult, w: int, h: int = 220, max_err_m: float = 0.2) -> np.ndarray:
+    """The keeper's pose error against the match's time: the RPS's (odometry corrected by the
+    field's lines) blue, the odometry alone orange."""
+    img = np.full((h, w, 3), 250, np.uint8)
+    x0, y0, x1, y1 = 60, 16, w - 20, h - 40
+    e = np.asarray(result.pose_errors, float)
+    t = e[:, 0] - e[0, 0]
+    span = max(float(t[-1]), 1.0)
+
+    def px(ts, err):
+        return np.stack([x0 + (x1 - x0) * ts / span, y1 - (y1 - y0) * np.minimum(err, max_err_m) / max_err_m],
+                        axis=-1).astype(np.int32)
+
+    grey, black = (200, 200, 200), (40, 40, 40)
+    for err in (0.05, 0.1, 0.15, 0.2):
+        y = int(px(np.array([0.0]), np.array([err]))[0, 1])
+        cv2.line(img, (x0, y), (x1, y), grey, 1)
+        cv2.putText(img, f"{err:.2f} m", (4, y + 4), cv2.FONT_HERSHEY_SIMPLEX, 0.38, black, 1)
+    for col, c in ((3, (0, 140, 250)), (1, (200, 90, 20))):
+        cv2.polylines(img, [px(t, e[:, col])], False, c, 1, cv2.LINE_AA)
+    cv2.rectangle(img, (x0, y0), (x1, y1), black, 1)
+    cv2.putText(img, f"keeper pose error over the match ({span:.0f} s): blue the RPS's (odometry + field lines), "
+                f"orange odometry alone", (x0, h - 12), cv2.FONT_HERSHEY_SIMPLEX, 0.42, black, 1, cv2.LINE_AA)
+    return img
 
 
 def _error_panel(result: MatchResult, w: int, h: int = 300, max_dist_m: float = 10.0,

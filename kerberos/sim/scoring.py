@@ -88,7 +88,7 @@ class Scorer:
         odo = OdometryFix.invert((state.odom_fix_x_m, state.odom_fix_y_m, state.odom_fix_theta_rad), self._home,
                                  (state.self_x_m, state.self_y_m, state.self_theta_rad))
         self.result.pose_errors.append((
-            math.hypot(state.self_x_m - x, state.self_y_m - y), abs(math.degrees(wrap_angle(state.self_theta_rad - th))),
+            state.t_ns / 1e9, math.hypot(state.self_x_m - x, state.self_y_m - y), abs(math.degrees(wrap_angle(state.self_theta_rad - th))),
             math.hypot(odo[0] - x, odo[1] - y), abs(math.degrees(wrap_angle(odo[2] - th)))))
 
     def on_observation(self, obs) -> None:

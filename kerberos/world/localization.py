@@ -55,8 +55,8 @@ class LocalizationConfig:
     min_sigma_m: float = 0.01  # a point's error at least this
     start_sigma_m: float = 0.05  # where the keeper is put at the start: this sure
     start_sigma_deg: float = 2.0
-    drift_per_m: float = 0.03  # odometry's error grows by this (1 sigma) per metre driven
-    drift_deg_per_m: float = 1.0  # and its heading by this per metre driven
+    drift_per_m: float = 0.05  # odometry's error grows by this (1 sigma) per metre driven
+    drift_deg_per_m: float = 3.0  # and its heading by this per metre driven (build 2001 in the simulator: about 2 a metre, traced)
     drift_deg_per_deg: float = 0.02  # and per degree turned
     gate_chi2: float = 16.3  # 3 degrees of freedom, 0.1 %
     reopen_after: int = 50  # refused fits in a row: the correction is thought lost, its uncertainty reset

@@ -156,3 +156,28 @@ def test_a_stop_that_meets_news_from_the_stack_still_stops_the_match():
             await waiter
 
     asyncio.run(main())
+
+
+def test_a_keeper_put_down_off_its_spot_finds_itself_by_the_field_lines():
+    """The referee puts the keeper down 15 cm off its base position and turned 4 degrees; nobody
+    tells the stack. Odometry alone stays that far off all match; the RPS, correcting it by the
+    lines the fisheye sees (seed 4.4.1), gets there within three seconds (a few millimetres a
+    frame at most) and stays within centimetres."""
+    from kerberos.sim.team_calibration import SHIPPED
+
+    calibrated = {f"vision.{k}": str(v) for k, v in SHIPPED.items()}  # as the team calibrated this build
+    cfg = config.load(None, {"bus.robot": robot_name(), "sim.placement_error_m": 0.15, "sim.placement_error_deg": 4.0,
+                             **calibrated})
+    result = asyncio.run(run_match(cfg, load_scenario(SCENARIO, cfg.field)))
+    s = result.summary()
+    pose = s["self_pose"]
+    assert pose["n"] > 100  # every fisheye frame's state scored
+    assert pose["odometry"]["error_m"]["p50"] > 0.12 and pose["odometry"]["error_deg"]["p50"] > 2.0
+    t0 = result.pose_errors[0][0]
+    late = [e for e in result.pose_errors if e[0] - t0 > 3.0]
+    assert len(late) > 40
+    assert max(e[1] for e in late) < 0.03 and max(e[2] for e in late) < 1.0  # the RPS: m, deg
+    assert min(e[3] for e in late) > 0.08  # odometry alone, at the same frames
+    fits = s["health"]["rps"]["figures"]
+    assert fits["fits_used"] > 100 and fits["fits_used"] > 5 * fits["fits_refused"]
+    assert "keeper pose error (RPS: odometry + lines)" in format_table(s)
