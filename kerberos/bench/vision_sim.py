@@ -30,6 +30,7 @@ from kerberos.sim.tolerances import TrueRobot
 from kerberos.sim.vision_stats import MAX_RANGE_M, CameraStats, bearing_error_deg
 from kerberos.world import geometry as g
 from kerberos.world.field import Color
+from kerberos.world.localization import FieldLineMap, fit_pose
 from kerberos.world.planner import base_pose
 from kerberos.world.vision.colors import ColorTable
 from kerberos.world.vision.locate import FisheyeBallLocator, StereoBallLocator
@@ -58,7 +59,7 @@ class _Bench:
         self.fisheye = FisheyeBallLocator(
             c.robot, c.field, table, min_area_px=v.fisheye_min_area_px, min_roundness=v.fisheye_min_roundness,
             calibration=ds.load_fisheye_calibration(v.fisheye_calibration) if v.fisheye_calibration else None,
-            robots=v.fisheye_robots)
+            robots=v.fisheye_robots, lines=c.rps.localization.enabled)
         self.period = v.frame_period_ns
         self.stamp = self.body.clocks.make_stamper()
         self.rng = np.random.default_rng([c.sim.seed, 55])
@@ -261,6 +262,47 @@ class _Bench:
                 "ms_per_frame_p50": 1e3 * float(np.median(frame_s)) if frame_s else None}
 
 
+    def line_set(self, n: int, progress=None) -> dict:
+        """The keeper's self-localisation by the field's lines (docs/world-model.md) in ``n`` fisheye
+        frames: the keeper anywhere a keeper stands (0.2-0.9 m before its goal line, within 1.2 m of
+        the middle, turned up to 20 degrees off its heading), the fit started 10 cm and 3 degrees
+        off the truth in a random direction (odometry that has drifted); a frame without a fit counts."""
+        c, loc_cfg = self.cfg, self.cfg.rps.localization
+        if not self.fisheye.lines or not loc_cfg.enabled:
+            return {}
+        lines = FieldLineMap(c.field, loc_cfg.map_res_m)
+        base = base_pose(c.field, c.planner)
+        pos, head, points_s, fit_s, none = [], [], [], [], 0
+        for i in range(n):
+            if progress:
+                progress(i, n, "lines")
+            pose = (c.field.our_goal_line_x_m + float(self.rng.uniform(0.2, 0.9)), float(self.rng.uniform(-1.2, 1.2)),
+                    base.theta_rad + math.radians(float(self.rng.uniform(-20.0, 20.0))))
+            ball = (float(self.rng.uniform(-3.0, 0.0)), float(self.rng.uniform(-2.0, 2.0)), c.field.ball_radius_m)
+            self.renderer.render_fisheye(Scene(ball, (0.0, 0.0, 0.0), pose), self.F)
+            t0 = time.perf_counter()
+            pts = self.fisheye.line_points(self.F)
+            t1 = time.perf_counter()
+            way = float(self.rng.uniform(-math.pi, math.pi))
+            prior = (pose[0] + 0.1 * math.cos(way), pose[1] + 0.1 * math.sin(way),
+                     pose[2] + math.radians(3.0) * (1 if self.rng.random() < 0.5 else -1))
+            fit = fit_pose(lines, pts.astype(np.float64), prior, loc_cfg)
+            points_s.append(t1 - t0)
+            fit_s.append(time.perf_counter() - t1)
+            if fit is None:
+                none += 1
+                continue
+            pos.append(math.hypot(fit.x_m - pose[0], fit.y_m - pose[1]))
+            head.append(abs(math.degrees(g.wrap_angle(fit.theta_rad - pose[2]))))
+
+        def pct(v, q):
+            return float(np.percentile(v, q)) if v else None
+        return {"frames": n, "fit_rate": (n - none) / max(1, n), "pose_err_m_p50": pct(pos, 50),
+                "pose_err_m_p95": pct(pos, 95), "heading_err_deg_p50": pct(head, 50),
+                "heading_err_deg_p95": pct(head, 95), "points_ms_p50": 1e3 * float(np.median(points_s)),
+                "fit_ms_p50": 1e3 * float(np.median(fit_s))}
+
+
 def _unit(a: float) -> tuple[float, float]:
     return math.cos(a), math.sin(a)
 
@@ -282,6 +324,7 @@ def run(cfg, n_static: int = 150, n_moving: int = 40, progress=None) -> dict:
     b.moving_stereo(n_moving, progress)
     b.fisheye_sets(n_static, n_moving, progress)
     robots = b.robot_set(max(20, n_static // 3), progress)
+    lines = b.line_set(max(20, n_static // 3), progress)
     s = {k: v.summary() for k, v in b.stats.items()}
     st, fe = s["stereo"], s["fisheye"]
     flat = {"stereo.static.error_rel_p95": st["static"]["error_rel_p95"],
@@ -295,9 +338,13 @@ def run(cfg, n_static: int = 150, n_moving: int = 40, progress=None) -> dict:
     return {"sim": {"tolerances": cfg.sim.tolerances, "robot_seed": cfg.sim.robot_seed, "seed": cfg.sim.seed,
                     "stereo_calibration": cfg.vision.stereo_calibration,
                     "fisheye_calibration": cfg.vision.fisheye_calibration, "color_table": cfg.vision.color_table,
-                    "stereo": st, "fisheye": fe, "fisheye_air": s["fisheye_air"], "robots": robots}, **flat,
+                    "stereo": st, "fisheye": fe, "fisheye_air": s["fisheye_air"], "robots": robots,
+                    "lines": lines}, **flat,
             "fisheye.robots.detection_rate": robots.get("detection_rate"),
             "fisheye.robots.false_per_frame": robots.get("false_per_frame"),
+            "fisheye.lines.pose_err_m_p95": lines.get("pose_err_m_p95"),
+            "fisheye.lines.heading_err_deg_p95": lines.get("heading_err_deg_p95"),
+            "fisheye.lines.fit_rate": lines.get("fit_rate"),
             "_points": {k: v.points() for k, v in b.stats.items()}}
 
 
@@ -321,6 +368,13 @@ def format_result(r: dict) -> str:
         rows.append(("fisheye robots", f"{rb['detection_rate']:.1%} of {rb['robots']} found ({bands}); centre error "
                      f"p50 {rb['error_m_p50'] or 0:.3f} m, p95 {rb['error_m_p95'] or 0:.3f} m; false "
                      f"{rb['false_per_frame']:.3f} per frame; {rb['ms_per_frame_p50'] or 0:.2f} ms per frame"))
+    ln = s.get("lines") or {}
+    if ln:
+        rows.append(("fisheye lines (self-localisation)",
+                     f"fitted in {ln['fit_rate']:.1%} of {ln['frames']} frames from 10 cm and 3 deg off; pose error "
+                     f"p50 {ln['pose_err_m_p50'] or 0:.3f} m, p95 {ln['pose_err_m_p95'] or 0:.3f} m; heading p50 "
+                     f"{ln['heading_err_deg_p50'] or 0:.2f}, p95 {ln['heading_err_deg_p95'] or 0:.2f} deg; "
+                     f"{ln['points_ms_p50']:.2f} ms points, {ln['fit_ms_p50']:.2f} ms fit per frame"))
     width = max(len(k) for k, _ in rows)
     lines += [f"{k:<{width}}  {v}" for k, v in rows]
     for key, (op, target) in TARGETS.items():

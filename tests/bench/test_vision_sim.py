@@ -24,3 +24,6 @@ def test_bench_vision_sim_writes_the_keys_and_a_picture(tmp_path):
     assert rb["frames"] == 20 and rb["robots"] >= 20 and sum(b["robots"] for b in rb["by_band"].values()) == rb["robots"]
     assert doc["fisheye.robots.detection_rate"] > 0.8 and doc["fisheye.robots.false_per_frame"] < 0.5
     assert rb["error_m_p95"] < 0.3
+    ln = doc["sim"]["lines"]  # the keeper placed by the field's lines in 20 fisheye frames
+    assert ln["frames"] == 20 and doc["fisheye.lines.fit_rate"] >= 0.9
+    assert doc["fisheye.lines.pose_err_m_p95"] < 0.03 and doc["fisheye.lines.heading_err_deg_p95"] < 1.0
