@@ -70,6 +70,8 @@ class Traffic:
                 self.result.situations[msg.situation] = self.result.situations.get(msg.situation, 0) + 1
             elif topic in self.states_seen:
                 self.states_seen[topic] += 1
+                if topic == "odometry":
+                    self.result.drive_steps_s.append(msg.t_ns / 1e9)
                 if topic == "pan_state":
                     self.result.pan_latency_ms = msg.latency_ms
             elif topic == "health":

@@ -43,6 +43,9 @@ class MatchResult:
     command_latency: dict = field(default_factory=dict)  # realtime: per controller, capture to serial write
     kicks_fired: int = 0
     wheel_writes_s: list = field(default_factory=list)  # host monotonic time of every wheel command
+    # the drive's own loop: the time of each of its steps (its odometry's t_ns), as the drive's
+    # clock read it just before its wheel write (realtime: host monotonic; lockstep: sim time)
+    drive_steps_s: list = field(default_factory=list)
     lockstep_timeouts: int = 0
     situations: dict = field(default_factory=dict)
     health: dict = field(default_factory=dict)
@@ -94,13 +97,20 @@ class MatchResult:
         return out
 
     def _control_loop(self) -> dict:
-        """The period of the stack's output, the wheel commands as the board received them
-        (realtime: the 50 Hz drive loop and the commands between); ``writes_s`` lets a test cut
-        it into phases (host monotonic seconds)."""
-        t = np.asarray(self.wheel_writes_s)
-        gaps = np.diff(t) * 1e3 if t.size > 1 else np.asarray([])
-        return {"period_ms": _percentiles(gaps, (50, 99)), "max_period_ms": round(float(gaps.max()), 3) if gaps.size else None,
-                "writes": int(t.size), "writes_s": [round(x, 4) for x in t.tolist()]}
+        """The period of the stack's output, twice: the wheel commands as the board received them
+        (``writes_s``; realtime: the 50 Hz drive loop and the commands between; the simulated
+        board's own wake-ups in the hall's process are in it), and the drive's steps by its own
+        clock (``steps_s``: what the robot's loop did, whatever the simulated board's thread).
+        Both in host monotonic seconds in realtime, so a test can cut them into phases."""
+        out = {}
+        for name, times in (("", self.wheel_writes_s), ("drive_", self.drive_steps_s)):
+            t = np.asarray(times)
+            gaps = np.diff(t) * 1e3 if t.size > 1 else np.asarray([])
+            out[f"{name}period_ms"] = _percentiles(gaps, (50, 99))
+            out[f"{name}max_period_ms"] = round(float(gaps.max()), 3) if gaps.size else None
+        t = self.wheel_writes_s
+        return {**out, "writes": len(t), "writes_s": [round(x, 4) for x in t],
+                "steps_s": [round(x, 4) for x in self.drive_steps_s]}
 
     def _latency(self) -> dict:
         """Frame to command: the drive's capture-to-serial-write in realtime (measured by the

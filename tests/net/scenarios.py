@@ -20,15 +20,15 @@ JOIN_S = 5.0  # the target for a coach started during the loss: printed against,
 JOIN_BOUND_S = 10.0
 CURRENT_AGAIN_S = 2.0
 LOOP_SLACK = 1.10  # the target: the control loop's period p99 under a fault, at most this times the clean one
-# What the test holds: the loop never waits on the link. On this 2-core machine the period's
-# tail is the machine's: the whole stack, the renderer and the coach share two cores, and the
-# wheel board answers from the hall's process (docs/network.md). The ratio of one fault's
-# window (5-11 s, 250-550 periods, so its p99 is its 3rd-6th longest) varied from 0.82 to 1.55
-# between runs, the 1.55 in a CI run on a loaded machine (p99 125 ms against 81 ms clean).
-# Held: all the faults' windows together (about 40 s) against all the time a coach ran on a
-# clean link (about 50 s; once the 2.5 s before each fault only, which gave 30-81 ms), and each window
-# under TCP's minimum retransmission timeout: a write that waited on a lost segment would wait
-# that long at least. Each window's ratio is printed against the target.
+# Held on the drive's own steps (its odometry's times, by its clock): all the faults' windows
+# together (about 40 s) against all the time a coach ran on a clean link (about 50 s), and each
+# window under TCP's minimum retransmission timeout (a write that waited on a lost segment would
+# wait that long at least); each window's ratio is printed against the target. A window of 5-11 s
+# has 250-550 periods, so its p99 is its 3rd-6th longest: on a loaded 2-core machine one window
+# can hold the machine's burst (the drive waits on the wheel board's reply, and the board answers
+# from the hall's process, docs/network.md). The wheel board's reads (the board's wake-ups in the
+# hall's busy process in them) varied 0.82-1.55 a window between runs, 1.55 in a CI run on a
+# loaded machine: held to LOOP_BOUND, pooled.
 LOOP_BOUND = 1.5
 RTO_MS = 200.0
 
@@ -115,21 +115,27 @@ def coach_started_during_loss(m: Match) -> None:
 
 
 def control_loop_held(m: Match) -> None:
-    """The robot never waits on the link: its output period under each fault as on a clean link."""
+    """The robot never waits on the link: its output period under each fault as on a clean link.
+
+    Twice: the drive's own steps (the robot's control loop, by its own clock) held to the target,
+    and the wheel commands as the simulated board received them (with the board's wake-ups in the
+    hall's busy process in them) held to ``LOOP_BOUND``."""
+    assert m.faults, "no fault was played: this test reads the windows of the module's fault scenarios"
     result = m.result()
-    writes = result["control_loop"]["writes_s"]
     windows = m.clean_windows()
-    clean = period_p99_ms(writes, windows)
-    print(f"{m.link.kind}: control loop period p99 on a clean link {clean:.1f} ms "
-          f"({sum(b - a for a, b in windows):.0f} s of coaches on it)")
-    for name, window in m.faults.items():
-        p99 = period_p99_ms(writes, [window])
-        print(f"{m.link.kind}: control loop period p99 during {name}: {p99:.1f} ms ({p99 / clean:.2f} x clean, "
-              f"{'within' if p99 <= clean * LOOP_SLACK else 'beyond'} the {LOOP_SLACK:.2f} target)")
-        assert p99 < RTO_MS, (name, p99, clean)
-    pooled = period_p99_ms(writes, list(m.faults.values()))
-    print(f"{m.link.kind}: control loop period p99 over all the faults: {pooled:.1f} ms ({pooled / clean:.2f} x clean)")
-    assert pooled <= clean * LOOP_BOUND, (pooled, clean)
+    for what, times, bound in (("the drive's own steps", result["control_loop"]["steps_s"], LOOP_SLACK),
+                               ("the wheel board's reads", result["control_loop"]["writes_s"], LOOP_BOUND)):
+        clean = period_p99_ms(times, windows)
+        print(f"{m.link.kind}, {what}: control loop period p99 on a clean link {clean:.1f} ms "
+              f"({sum(b - a for a, b in windows):.0f} s of coaches on it)")
+        for name, window in m.faults.items():
+            p99 = period_p99_ms(times, [window])
+            print(f"{m.link.kind}, {what}: period p99 during {name}: {p99:.1f} ms ({p99 / clean:.2f} x clean, "
+                  f"{'within' if p99 <= clean * LOOP_SLACK else 'beyond'} the {LOOP_SLACK:.2f} target)")
+            assert p99 < RTO_MS, (what, name, p99, clean)
+        pooled = period_p99_ms(times, list(m.faults.values()))
+        print(f"{m.link.kind}, {what}: period p99 over all the faults: {pooled:.1f} ms ({pooled / clean:.2f} x clean)")
+        assert pooled <= clean * bound, (what, pooled, clean)
     assert result["shots"] > 0 and result["lockstep_timeouts"] == 0  # the match went on
 
 
