@@ -24,6 +24,7 @@ from kerberos.io import credentials
 from kerberos.io.bus import Bus
 from kerberos.io.clock import MonotonicClock
 from kerberos.stack.launch import LocalStack
+from kerberos.stack.ports import parse_address
 
 log = logging.getLogger(__name__)
 
@@ -49,6 +50,8 @@ def coach_bus(cfg, robot: str | None = None):
 
 async def run_coach(cfg, json_path: Path | None = None) -> int:
     """Until a signal, or ``coach.duration_s``; then the headless report in ``json_path``."""
+    if not cfg.coach.headless:
+        parse_address(cfg.coach.http)  # a bad --http is named before anything else is tried
     cfg = dataclasses.replace(cfg, bus=coach_bus(cfg))
     async with Bus(cfg.bus) as bus:
         stack = LocalStack(cfg, bus, MonotonicClock(), side="coach")
