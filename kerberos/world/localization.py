@@ -28,6 +28,7 @@ Pure: no I/O, time passed in.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -62,10 +63,22 @@ class LocalizationConfig:
     reopen_after: int = 50  # refused fits in a row: the correction is thought lost, its uncertainty reset
     max_step_m: float = 0.004  # per fit the correction moves at most this far
     max_step_deg: float = 0.15  # and turns at most this
+    # lost (pushed, or put down far off its spot): after this many fisheye frames in a row with no
+    # fit taken, the poses around the odometry's are searched (0: never)
+    relocalise_after: int = 25
+    search_m: float = 0.6  # that far along x and y
+    search_deg: float = 24.0  # and turned that far
+    search_every: int = 5  # while lost, a search every this many frames (one costs a few fits)
+    search_keep: int = 3  # the best-scoring poses of the grid refined by the fit
+    relocalise_share: float = 0.8  # a found pose puts this share of the usable points on lines
+    relocalise_min_inliers: int = 30
+    relocalise_agree_m: float = 0.05  # two searches in a row find the same pose within this
+    relocalise_agree_deg: float = 2.0
 
     def __post_init__(self) -> None:
         for name in ("map_res_m", "robust_m", "inlier_m", "independent_points", "min_sigma_m", "start_sigma_m",
-                     "start_sigma_deg", "gate_chi2", "max_step_m", "max_step_deg"):
+                     "start_sigma_deg", "gate_chi2", "max_step_m", "max_step_deg", "search_m", "search_deg",
+                     "relocalise_agree_m", "relocalise_agree_deg"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"rps.localization.{name} must be > 0, got {getattr(self, name)}")
         for name in ("drift_per_m", "drift_deg_per_m", "drift_deg_per_deg", "border_margin_m"):
@@ -75,6 +88,11 @@ class LocalizationConfig:
             raise ValueError("rps.localization: need iterations >= 1, min_points and min_inliers >= 3, reopen_after >= 1")
         if not 0.0 <= self.min_inlier_share <= 1.0:
             raise ValueError(f"rps.localization.min_inlier_share must be in [0, 1], got {self.min_inlier_share}")
+        if not 0.0 < self.relocalise_share <= 1.0:
+            raise ValueError(f"rps.localization.relocalise_share must be in (0, 1], got {self.relocalise_share}")
+        if self.relocalise_after < 0 or self.search_every < 1 or self.search_keep < 1 or self.relocalise_min_inliers < 3:
+            raise ValueError("rps.localization: need relocalise_after >= 0, search_every and search_keep >= 1, "
+                             "relocalise_min_inliers >= 3")
 
 
 def line_segments(field: FieldConfig) -> list[tuple[tuple[float, float], tuple[float, float]]]:
@@ -120,18 +138,26 @@ class FieldLineMap:
         gy, gx = np.gradient(dist, res_m)
         # (h * w, 3): distance and gradient of a cell in one row, one lookup for all three
         self.table = np.stack([dist, gx, gy], axis=-1).astype(np.float32).reshape(-1, 3)
+        self.dist_flat = np.ascontiguousarray(self.table[:, 0])  # the distance alone (a search scores many poses)
         self.shape = (h, w)
         self._x0_cells, self._y0_cells = self.x0 / res_m - 0.5, self.y0 / res_m - 0.5
 
     def lookup(self, x_m: np.ndarray, y_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(distance, d/dx, d/dy) at field points (the nearest cell; a point off the grid, which
         lies far off every line anyway, gets some cell of the grid's edge rows)."""
+        v = np.take(self.table, self._cells(x_m, y_m), axis=0, mode="clip")
+        return v[:, 0], v[:, 1], v[:, 2]
+
+    def distance(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
+        """The distance alone at field points, as ``lookup``."""
+        return np.take(self.dist_flat, self._cells(x_m, y_m), mode="clip")
+
+    def _cells(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
         inv = 1.0 / self.res_m
         j = np.floor(x_m * inv - self._x0_cells).astype(np.intp)
         i = np.floor(y_m * inv - self._y0_cells).astype(np.intp)
         np.clip(j, 0, self.shape[1] - 1, out=j)
-        v = np.take(self.table, i * self.shape[1] + j, axis=0, mode="clip")
-        return v[:, 0], v[:, 1], v[:, 2]
+        return i * self.shape[1] + j
 
 
 @dataclass(frozen=True, slots=True)
@@ -197,6 +223,59 @@ def fit_pose(lines: FieldLineMap, local_xy: np.ndarray, prior: tuple[float, floa
 _RIDGE = 1e-6 * np.eye(3)  # keeps a step finite along a direction no line fixes
 
 
+def search_pose(lines: FieldLineMap, local_xy: np.ndarray, around: tuple[float, float, float],
+                cfg: LocalizationConfig) -> PoseFit | None:
+    """The pose near ``around`` (within ``search_m`` and ``search_deg``) that puts the most
+    points on lines, for a keeper whose pose is lost; None unless one pose clearly does.
+
+    Every pose of a grid (steps of 0.25 m and 10 degrees, within the fit's reach) is scored at
+    once by the Cauchy weights of a subset of the points; the best ``search_keep`` poses at least
+    a grid step apart are refined by ``fit_pose``. A found pose must put ``relocalise_share`` of
+    the points it uses on lines, and no other refined pose (0.15 m or 5 degrees apart) may do
+    nearly as well: a view that two poses explain is no answer.
+    """
+    p = np.asarray(local_xy, np.float64).reshape(-1, 2)
+    if len(p) < cfg.min_points:
+        return None
+    step_m, step_rad = 0.25, math.radians(10.0)
+    off = np.arange(-cfg.search_m, cfg.search_m + 1e-9, step_m)
+    off -= off.mean()
+    dth = np.arange(-math.radians(cfg.search_deg), math.radians(cfg.search_deg) + 1e-9, step_rad)
+    dth -= dth.mean()
+    gx, gy, gt = (g.ravel() for g in np.meshgrid(around[0] + off, around[1] + off, around[2] + dth, indexing="ij"))
+    q = p[:: max(1, len(p) // 80)]  # 80 points score a pose as well as all of them
+    c, s = np.cos(gt)[:, None], np.sin(gt)[:, None]
+    qx = gx[:, None] + c * q[:, 0] - s * q[:, 1]
+    qy = gy[:, None] + s * q[:, 0] + c * q[:, 1]
+    d = lines.distance(qx.ravel(), qy.ravel()).reshape(qx.shape)
+    f = lines.field
+    inside = (np.abs(qx) < f.half_length_m - cfg.border_margin_m) & (np.abs(qy) < f.half_width_m - cfg.border_margin_m)
+    score = np.where(inside, 1.0 / (1.0 + d * d / cfg.robust_m ** 2), 0.0).sum(axis=1)
+    picked: list[int] = []
+    for i in np.argsort(score)[::-1]:  # the best, each at least a grid step from those before
+        if all(abs(gx[i] - gx[j]) > step_m / 2 or abs(gy[i] - gy[j]) > step_m / 2
+               or abs(gt[i] - gt[j]) > step_rad / 2 for j in picked):
+            picked.append(int(i))
+            if len(picked) == cfg.search_keep:
+                break
+    deep = dataclasses.replace(cfg, iterations=max(cfg.iterations, 8))
+    found: list[PoseFit] = []
+    for i in picked:
+        fit = fit_pose(lines, p, (float(gx[i]), float(gy[i]), float(gt[i])), deep)
+        if fit is not None and fit.inliers >= cfg.relocalise_min_inliers and fit.inliers >= cfg.relocalise_share * fit.points:
+            found.append(fit)
+    if not found:
+        return None
+    found.sort(key=lambda r: (-r.inliers, r.rms_m))
+    top = found[0]
+    for other in found[1:]:
+        apart = (math.hypot(other.x_m - top.x_m, other.y_m - top.y_m) > 0.15
+                 or abs(wrap_angle(other.theta_rad - top.theta_rad)) > math.radians(5.0))
+        if apart and other.inliers >= 0.9 * top.inliers:
+            return None
+    return top
+
+
 def _solve3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``a x = b`` for a symmetric 3 x 3 ``a`` by its adjugate (numpy's solve costs more than the fit's
     arithmetic on a few hundred points)."""
@@ -223,7 +302,9 @@ class OdometryFix:
         self.c = np.zeros(3)
         self.P = np.diag([cfg.start_sigma_m ** 2, cfg.start_sigma_m ** 2, math.radians(cfg.start_sigma_deg) ** 2])
         self.refused_in_a_row = 0
-        self.counts = {"fits_used": 0, "fits_refused": 0, "fits_none": 0, "reopened": 0}
+        self.untaken_in_a_row = 0  # fits refused or not made: a lost pose, when it lasts
+        self._candidate: tuple[float, float, float] | None = None  # the correction the last search said
+        self.counts = {"fits_used": 0, "fits_refused": 0, "fits_none": 0, "reopened": 0, "relocalised": 0}
 
     @staticmethod
     def apply(c: tuple[float, float, float], pivot: tuple[float, float],
@@ -271,6 +352,7 @@ class OdometryFix:
         """Take one fit made with the keeper at ``odo_pose`` (odometry's frame); False: not used."""
         if fit is None:
             self.counts["fits_none"] += 1
+            self.untaken_in_a_row += 1
             return False
         z, r = self.measurement(odo_pose, fit)
         nu = z - self.c
@@ -279,13 +361,15 @@ class OdometryFix:
         if float(nu @ np.linalg.solve(s, nu)) > self.cfg.gate_chi2:
             self.counts["fits_refused"] += 1
             self.refused_in_a_row += 1
+            self.untaken_in_a_row += 1
             if self.refused_in_a_row >= self.cfg.reopen_after:  # lost: open the filter up again
                 q = self.cfg
                 self.P = np.diag([q.start_sigma_m ** 2] * 2 + [math.radians(q.start_sigma_deg) ** 2]) + self.P
                 self.refused_in_a_row = 0
                 self.counts["reopened"] += 1
             return False
-        self.refused_in_a_row = 0
+        self.refused_in_a_row = self.untaken_in_a_row = 0
+        self._candidate = None
         gain = self.P @ np.linalg.inv(s)
         step = gain @ nu
         # a few millimetres a frame at most: a ball's track must not see the keeper jump
@@ -296,4 +380,31 @@ class OdometryFix:
         self.P = self.P - lim * gain @ self.P
         self.P = 0.5 * (self.P + self.P.T)
         self.counts["fits_used"] += 1
+        return True
+
+    @property
+    def lost(self) -> bool:
+        """No fit taken for ``relocalise_after`` frames: time to search (``search_pose``), every
+        ``search_every`` frames while it lasts."""
+        q, n = self.cfg, self.untaken_in_a_row
+        return 0 < q.relocalise_after <= n and (n - q.relocalise_after) % q.search_every == 0
+
+    def relocalise(self, odo_pose: tuple[float, float, float], fit: PoseFit | None) -> bool:
+        """Take a search's pose when the search before found the same one: the correction jumps
+        there (the only time it may), its uncertainty the fit's. False: not (yet) taken."""
+        if fit is None:
+            self._candidate = None
+            return False
+        z, r = self.measurement(odo_pose, fit)  # the correction it says: the same while the keeper drives on
+        last, self._candidate = self._candidate, (float(z[0]), float(z[1]), float(z[2]))
+        if last is None or (math.hypot(z[0] - last[0], z[1] - last[1]) > self.cfg.relocalise_agree_m
+                            or abs(wrap_angle(z[2] - last[2])) > math.radians(self.cfg.relocalise_agree_deg)):
+            return False
+        self.c = z
+        self.c[2] = wrap_angle(self.c[2])
+        q = self.cfg
+        self.P = r + np.diag([q.min_sigma_m ** 2] * 2 + [math.radians(0.5) ** 2])
+        self.refused_in_a_row = self.untaken_in_a_row = 0
+        self._candidate = None
+        self.counts["relocalised"] += 1
         return True

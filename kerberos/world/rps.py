@@ -20,7 +20,7 @@ from kerberos.world.geometry import wrap_angle
 from kerberos.world.messages import BallObservation, Odometry, PanState, TeamBall, WorldState, unpack_points_mm
 from kerberos.world.robot import RobotConfig
 from kerberos.world.ball_track import BallTrack, TrackConfig
-from kerberos.world.localization import FieldLineMap, LocalizationConfig, OdometryFix, fit_pose
+from kerberos.world.localization import FieldLineMap, LocalizationConfig, OdometryFix, fit_pose, search_pose
 
 _NS = 1_000_000_000
 NO_CAUSE = ("none", 0, 0)  # (camera, seq, capture t_ns) of a state no frame caused
@@ -245,8 +245,9 @@ class RPS:
         if self.lines is None or not msg.lines_xy_mm or self.me.lost(msg.t_ns):
             return
         odo = self.me.odometry_at(msg.t_ns)
-        fit = fit_pose(self.lines, unpack_points_mm(msg.lines_xy_mm), self.me.fix.to_field(odo), self.cfg.localization)
-        self.me.fix.update(odo, fit)
+        points, fix = unpack_points_mm(msg.lines_xy_mm), self.me.fix
+        if not fix.update(odo, fit_pose(self.lines, points, fix.to_field(odo), self.cfg.localization)) and fix.lost:
+            fix.relocalise(odo, search_pose(self.lines, points, fix.to_field(odo), self.cfg.localization))
 
     def state(self, now_ns: int, obs_source: str = "none", obs_seq: int = 0) -> WorldState:
         """The state at ``now_ns`` with the ball predicted (e.g. on a timer); no frame caused it."""

@@ -158,26 +158,29 @@ def test_a_stop_that_meets_news_from_the_stack_still_stops_the_match():
     asyncio.run(main())
 
 
-def test_a_keeper_put_down_off_its_spot_finds_itself_by_the_field_lines():
-    """The referee puts the keeper down 15 cm off its base position and turned 4 degrees; nobody
-    tells the stack. Odometry alone stays that far off all match; the RPS, correcting it by the
-    lines the fisheye sees (seed 4.4.1), gets there within three seconds (a few millimetres a
-    frame at most) and stays within centimetres."""
+@pytest.mark.parametrize("off_m, off_deg, searched", [(0.15, 4.0, 0), (0.45, 15.0, 1)])
+def test_a_keeper_put_down_off_its_spot_finds_itself_by_the_field_lines(off_m, off_deg, searched):
+    """The referee puts the keeper down off its base position and turned; nobody tells the stack.
+    Odometry alone stays that far off all match; the RPS, correcting it by the lines the fisheye
+    sees (seed 4.4.1), gets there within three seconds and stays within centimetres: 15 cm and 4
+    degrees off by the fit, a few millimetres a frame; 45 cm and 15 degrees off, beyond the fit's
+    reach, by the search of a lost keeper (one jump)."""
     from kerberos.sim.team_calibration import SHIPPED
 
     calibrated = {f"vision.{k}": str(v) for k, v in SHIPPED.items()}  # as the team calibrated this build
-    cfg = config.load(None, {"bus.robot": robot_name(), "sim.placement_error_m": 0.15, "sim.placement_error_deg": 4.0,
-                             **calibrated})
+    cfg = config.load(None, {"bus.robot": robot_name(), "sim.placement_error_m": off_m,
+                             "sim.placement_error_deg": off_deg, **calibrated})
     result = asyncio.run(run_match(cfg, load_scenario(SCENARIO, cfg.field)))
     s = result.summary()
     pose = s["self_pose"]
     assert pose["n"] > 100  # every fisheye frame's state scored
-    assert pose["odometry"]["error_m"]["p50"] > 0.12 and pose["odometry"]["error_deg"]["p50"] > 2.0
+    assert pose["odometry"]["error_m"]["p50"] > 0.8 * off_m and pose["odometry"]["error_deg"]["p50"] > 0.5 * off_deg
     t0 = result.pose_errors[0][0]
     late = [e for e in result.pose_errors if e[0] - t0 > 3.0]
     assert len(late) > 40
     assert max(e[1] for e in late) < 0.03 and max(e[2] for e in late) < 1.0  # the RPS: m, deg
-    assert min(e[3] for e in late) > 0.08  # odometry alone, at the same frames
+    assert min(e[3] for e in late) > 0.5 * off_m  # odometry alone, at the same frames
     fits = s["health"]["rps"]["figures"]
-    assert fits["fits_used"] > 100 and fits["fits_used"] > 5 * fits["fits_refused"]
+    assert fits["fits_used"] > 80 and fits["fits_used"] > 5 * fits["fits_refused"]
+    assert fits["relocalised"] == searched
     assert "keeper pose error (RPS: odometry + lines)" in format_table(s)

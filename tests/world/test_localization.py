@@ -8,7 +8,7 @@ import pytest
 
 from kerberos.world.field import FieldConfig
 from kerberos.world.localization import (FieldLineMap, LocalizationConfig, OdometryFix, PoseFit, fit_pose,
-                                         line_segments)
+                                         line_segments, search_pose)
 from kerberos.world.messages import BallObservation, Odometry, WorldState, pack_points_mm, unpack_points_mm
 from kerberos.world.planner import Planner, PlannerConfig, base_pose
 from kerberos.world.robot import RobotConfig
@@ -189,11 +189,84 @@ def test_without_localisation_the_pose_is_the_odometry():
     assert isinstance(state, WorldState)
 
 
+@pytest.mark.parametrize("offset", [(0.45, -0.3, -18.0), (-0.35, 0.5, 12.0), (0.2, 0.2, 22.0), (0.55, 0.0, 0.0)])
+def test_a_search_finds_a_keeper_far_from_where_it_was_thought(lines, offset):
+    """Pushed or put down far off: from a pose half a metre and 20 degrees away, where the fit
+    alone does not reach, the search finds the pose the lines were seen from."""
+    rng = np.random.default_rng(11)
+    truth = (HOME[0] + 0.15, 0.35, HOME[2] + 0.1)
+    around = (truth[0] + offset[0], truth[1] + offset[1], truth[2] + math.radians(offset[2]))
+    pts = seen_points(truth, rng, reach_m=3.5, outliers=15)
+    fit = search_pose(lines, pts[rng.permutation(len(pts))][:160], around, CFG)
+    assert fit is not None
+    assert math.hypot(fit.x_m - truth[0], fit.y_m - truth[1]) < 0.02
+    assert abs(math.degrees(fit.theta_rad - truth[2])) < 0.5
+
+
+def test_a_view_that_many_poses_explain_is_no_answer(lines):
+    """One straight line seen fixes two of the three unknowns: the search gives nothing rather than
+    one of the poses along it, and too few points give nothing either."""
+    rng = np.random.default_rng(12)
+    front_x = FIELD.our_goal_line_x_m + FIELD.penalty_area_depth_m - FIELD.line_width_m / 2
+    field_pts = np.c_[np.full(60, front_x), np.linspace(-0.9, 0.9, 60)] + rng.normal(0.0, 0.005, (60, 2))
+    truth = (HOME[0] + 0.1, 0.0, HOME[2])
+    assert search_pose(lines, to_local(truth, field_pts), (truth[0] + 0.3, 0.2, truth[2] + 0.2), CFG) is None
+    assert search_pose(lines, seen_points(truth, rng)[:CFG.min_points - 1], truth, CFG) is None
+
+
+def test_a_lost_correction_jumps_once_two_searches_agree():
+    """No fit taken for ``relocalise_after`` frames: lost. A search's pose is taken only when the
+    next search (the keeper may have driven meanwhile) says the same correction."""
+    fix = OdometryFix(HOME[:2], CFG)
+    truth_c = (0.4, -0.3, math.radians(15.0))
+    for _ in range(CFG.relocalise_after - 1):
+        fix.update(HOME, None)
+        assert not fix.lost
+    fix.update(HOME, None)
+    assert fix.lost
+    odo_a, odo_b = HOME, (HOME[0] + 0.1, HOME[1] + 0.2, HOME[2] + 0.1)
+    assert not fix.relocalise(odo_a, _fit_at(OdometryFix.apply(truth_c, HOME[:2], odo_a)))
+    assert fix.correction == (0.0, 0.0, 0.0)  # one search alone moves nothing
+    for _ in range(CFG.search_every):
+        fix.update(odo_b, None)
+    assert fix.lost  # searched again every search_every frames while it lasts
+    assert fix.relocalise(odo_b, _fit_at(OdometryFix.apply(truth_c, HOME[:2], odo_b)))
+    assert fix.correction == pytest.approx(truth_c, abs=1e-9)
+    assert fix.counts["relocalised"] == 1 and not fix.lost
+    # a search that disagrees with the one before is not taken
+    fix2 = OdometryFix(HOME[:2], CFG)
+    assert not fix2.relocalise(HOME, _fit_at(OdometryFix.apply(truth_c, HOME[:2], HOME)))
+    assert not fix2.relocalise(HOME, _fit_at(OdometryFix.apply((0.1, 0.3, 0.0), HOME[:2], HOME)))
+    assert fix2.correction == (0.0, 0.0, 0.0)
+
+
+def test_the_rps_finds_a_pushed_keeper_again():
+    """An opponent pushed the keeper 0.45 m and 15 degrees while its wheels slipped: its odometry
+    still says home. The line fit alone cannot get there; within two seconds of fisheye frames
+    the search has, and the RPS's pose is the true one."""
+    rng = np.random.default_rng(13)
+    truth = (HOME[0] + 0.3, HOME[1] - 0.35, HOME[2] + math.radians(15.0))
+    rps = RPS(FIELD, ROBOT, RPSConfig(), HOME)
+    t = 1000 * MS
+    errors = []
+    for k in range(50):
+        rps.on_odometry(_odo(t, HOME))
+        pts = seen_points(truth, rng, reach_m=3.5, outliers=10)
+        state = rps.on_ball(_lines_obs(t, pts[rng.permutation(len(pts))]), t)
+        errors.append(math.hypot(state.self_x_m - truth[0], state.self_y_m - truth[1]))
+        t += 40 * MS
+    assert errors[CFG.relocalise_after - 2] > 0.3  # lost until the search
+    assert errors[-1] < 0.02 and abs(math.degrees(state.self_theta_rad - truth[2])) < 0.5
+    assert rps.me.fix.counts["relocalised"] == 1
+
+
 def test_a_typo_in_the_config_is_refused():
     with pytest.raises(ValueError, match="robust_m"):
         LocalizationConfig(robust_m=0.0)
     with pytest.raises(ValueError, match="min_inlier_share"):
         LocalizationConfig(min_inlier_share=1.5)
+    with pytest.raises(ValueError, match="relocalise_share"):
+        LocalizationConfig(relocalise_share=0.0)
 
 
 def test_line_points_travel_as_millimetres():
