@@ -30,7 +30,7 @@ from kerberos.sim.tolerances import TrueRobot
 from kerberos.sim.vision_stats import MAX_RANGE_M, CameraStats, bearing_error_deg
 from kerberos.world import geometry as g
 from kerberos.world.field import Color
-from kerberos.world.localization import FieldLineMap, fit_pose
+from kerberos.world.localization import FieldLineMap, fit_pose, search_pose
 from kerberos.world.planner import base_pose
 from kerberos.world.vision.colors import ColorTable
 from kerberos.world.vision.locate import FisheyeBallLocator, StereoBallLocator
@@ -266,13 +266,17 @@ class _Bench:
         """The keeper's self-localisation by the field's lines (docs/world-model.md) in ``n`` fisheye
         frames: the keeper anywhere a keeper stands (0.2-0.9 m before its goal line, within 1.2 m of
         the middle, turned up to 20 degrees off its heading), the fit started 10 cm and 3 degrees
-        off the truth in a random direction (odometry that has drifted); a frame without a fit counts."""
+        off the truth in a random direction (odometry that has drifted); a frame without a fit counts.
+        In the same frames, a lost keeper's search (``search_pose``) started 0.45 m and 15 degrees
+        off: found (within 5 cm and 2 degrees), wrong (a pose further off), or no answer."""
         c, loc_cfg = self.cfg, self.cfg.rps.localization
         if not self.fisheye.lines or not loc_cfg.enabled:
             return {}
         lines = FieldLineMap(c.field, loc_cfg.map_res_m)
         base = base_pose(c.field, c.planner)
         pos, head, points_s, fit_s, none = [], [], [], [], 0
+        search = {"found": 0, "wrong": 0, "none": 0}
+        search_s, search_err = [], []
         for i in range(n):
             if progress:
                 progress(i, n, "lines")
@@ -289,6 +293,18 @@ class _Bench:
             fit = fit_pose(lines, pts.astype(np.float64), prior, loc_cfg)
             points_s.append(t1 - t0)
             fit_s.append(time.perf_counter() - t1)
+            far = (pose[0] + 0.45 * math.cos(way), pose[1] + 0.45 * math.sin(way),
+                   pose[2] + math.radians(15.0) * (1 if self.rng.random() < 0.5 else -1))
+            t2 = time.perf_counter()
+            found = search_pose(lines, pts.astype(np.float64), far, loc_cfg)
+            search_s.append(time.perf_counter() - t2)
+            if found is None:
+                search["none"] += 1
+            else:
+                e_m = math.hypot(found.x_m - pose[0], found.y_m - pose[1])
+                e_deg = abs(math.degrees(g.wrap_angle(found.theta_rad - pose[2])))
+                search["found" if e_m < 0.05 and e_deg < 2.0 else "wrong"] += 1
+                search_err.append(e_m)
             if fit is None:
                 none += 1
                 continue
@@ -300,7 +316,9 @@ class _Bench:
         return {"frames": n, "fit_rate": (n - none) / max(1, n), "pose_err_m_p50": pct(pos, 50),
                 "pose_err_m_p95": pct(pos, 95), "heading_err_deg_p50": pct(head, 50),
                 "heading_err_deg_p95": pct(head, 95), "points_ms_p50": 1e3 * float(np.median(points_s)),
-                "fit_ms_p50": 1e3 * float(np.median(fit_s))}
+                "fit_ms_p50": 1e3 * float(np.median(fit_s)),
+                "search": {**search, "pose_err_m_p95": pct(search_err, 95),
+                           "ms_p50": 1e3 * float(np.median(search_s))}}
 
 
 def _unit(a: float) -> tuple[float, float]:
@@ -345,6 +363,8 @@ def run(cfg, n_static: int = 150, n_moving: int = 40, progress=None) -> dict:
             "fisheye.lines.pose_err_m_p95": lines.get("pose_err_m_p95"),
             "fisheye.lines.heading_err_deg_p95": lines.get("heading_err_deg_p95"),
             "fisheye.lines.fit_rate": lines.get("fit_rate"),
+            "fisheye.lines.search_found": lines.get("search", {}).get("found"),
+            "fisheye.lines.search_wrong": lines.get("search", {}).get("wrong"),
             "_points": {k: v.points() for k, v in b.stats.items()}}
 
 
@@ -375,6 +395,10 @@ def format_result(r: dict) -> str:
                      f"p50 {ln['pose_err_m_p50'] or 0:.3f} m, p95 {ln['pose_err_m_p95'] or 0:.3f} m; heading p50 "
                      f"{ln['heading_err_deg_p50'] or 0:.2f}, p95 {ln['heading_err_deg_p95'] or 0:.2f} deg; "
                      f"{ln['points_ms_p50']:.2f} ms points, {ln['fit_ms_p50']:.2f} ms fit per frame"))
+        se = ln["search"]
+        rows.append(("... a lost keeper's search (0.45 m, 15 deg off)",
+                     f"found {se['found']}, wrong {se['wrong']}, no answer {se['none']} of {ln['frames']} frames; "
+                     f"pose error p95 {se['pose_err_m_p95'] or 0:.3f} m; {se['ms_p50']:.1f} ms a search"))
     width = max(len(k) for k, _ in rows)
     lines += [f"{k:<{width}}  {v}" for k, v in rows]
     for key, (op, target) in TARGETS.items():

@@ -27,3 +27,5 @@ def test_bench_vision_sim_writes_the_keys_and_a_picture(tmp_path):
     ln = doc["sim"]["lines"]  # the keeper placed by the field's lines in 20 fisheye frames
     assert ln["frames"] == 20 and doc["fisheye.lines.fit_rate"] >= 0.9
     assert doc["fisheye.lines.pose_err_m_p95"] < 0.03 and doc["fisheye.lines.heading_err_deg_p95"] < 1.0
+    se = ln["search"]  # the same frames, a lost keeper's search from 0.45 m and 15 degrees off
+    assert se["found"] + se["wrong"] + se["none"] == 20 and se["found"] >= 14 and se["wrong"] == 0
