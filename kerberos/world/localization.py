@@ -70,7 +70,7 @@ class LocalizationConfig:
     search_deg: float = 24.0  # and turned that far
     search_every: int = 5  # while lost, a search every this many frames (one costs a few fits)
     search_keep: int = 3  # the best-scoring poses of the grid refined by the fit
-    relocalise_share: float = 0.8  # a found pose puts this share of the usable points on lines
+    relocalise_share: float = 0.6  # a found pose puts this share of the usable points on lines
     relocalise_min_inliers: int = 30
     relocalise_agree_m: float = 0.05  # two searches in a row find the same pose within this
     relocalise_agree_deg: float = 2.0
