@@ -181,9 +181,9 @@ def format_table(s: dict) -> str:
                                                    f"deg {d['p50']:.2f} / {d['p95']:.2f} / {d['max']:.2f}"))
         fits = s["health"].get("rps", {}).get("figures", {})
         if "fits_used" in fits:
-            rows.append(("  line fits used / refused / none / reopened / relocalised",
-                         " / ".join(str(int(fits.get(k, 0)))
-                                    for k in ("fits_used", "fits_refused", "fits_none", "reopened", "relocalised"))))
+            rows.append(("  line fits used / refused / none / reopened; searches / relocalised",
+                         " / ".join(str(int(fits.get(k, 0))) for k in ("fits_used", "fits_refused", "fits_none", "reopened"))
+                         + "; " + " / ".join(str(int(fits.get(k, 0))) for k in ("searches", "relocalised"))))
     if s.get("pan_latency_ms") is not None:
         lost = s.get("robot_build", {}).get("pan_lost_steps", 0)
         rows.append(("pan latency ms as measured / steps lost", f"{s['pan_latency_ms']:.1f} / {lost}"))

@@ -304,7 +304,8 @@ class OdometryFix:
         self.refused_in_a_row = 0
         self.untaken_in_a_row = 0  # fits refused or not made: a lost pose, when it lasts
         self._candidate: tuple[float, float, float] | None = None  # the correction the last search said
-        self.counts = {"fits_used": 0, "fits_refused": 0, "fits_none": 0, "reopened": 0, "relocalised": 0}
+        self.counts = {"fits_used": 0, "fits_refused": 0, "fits_none": 0, "reopened": 0, "searches": 0,
+                       "relocalised": 0}
 
     @staticmethod
     def apply(c: tuple[float, float, float], pivot: tuple[float, float],
@@ -392,6 +393,7 @@ class OdometryFix:
     def relocalise(self, odo_pose: tuple[float, float, float], fit: PoseFit | None) -> bool:
         """Take a search's pose when the search before found the same one: the correction jumps
         there (the only time it may), its uncertainty the fit's. False: not (yet) taken."""
+        self.counts["searches"] += 1
         if fit is None:
             self._candidate = None
             return False

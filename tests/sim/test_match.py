@@ -182,5 +182,5 @@ def test_a_keeper_put_down_off_its_spot_finds_itself_by_the_field_lines(off_m, o
     assert min(e[3] for e in late) > 0.5 * off_m  # odometry alone, at the same frames
     fits = s["health"]["rps"]["figures"]
     assert fits["fits_used"] > 80 and fits["fits_used"] > 5 * fits["fits_refused"]
-    assert fits["relocalised"] == searched
+    assert fits["relocalised"] == searched and (fits["searches"] == 0) == (searched == 0)
     assert "keeper pose error (RPS: odometry + lines)" in format_table(s)

@@ -232,7 +232,7 @@ def test_a_lost_correction_jumps_once_two_searches_agree():
     assert fix.lost  # searched again every search_every frames while it lasts
     assert fix.relocalise(odo_b, _fit_at(OdometryFix.apply(truth_c, HOME[:2], odo_b)))
     assert fix.correction == pytest.approx(truth_c, abs=1e-9)
-    assert fix.counts["relocalised"] == 1 and not fix.lost
+    assert fix.counts["relocalised"] == 1 and fix.counts["searches"] == 2 and not fix.lost
     # a search that disagrees with the one before is not taken
     fix2 = OdometryFix(HOME[:2], CFG)
     assert not fix2.relocalise(HOME, _fit_at(OdometryFix.apply(truth_c, HOME[:2], HOME)))
