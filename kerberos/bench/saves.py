@@ -99,12 +99,20 @@ def _worker(keeper: str, seed: int, shots, on_target: dict, robot: str, vision: 
                 "shots": [_shot_row(r, shots[r.index].index, stats[shots[r.index].index]) for r in result.shots],
                 "wall_s": round(time.monotonic() - t0, 1), "cpu_s": round(time.process_time() - c0, 1),
                 "stereo": summary["stereo"], "lockstep_timeouts": summary["lockstep_timeouts"],
+                "line_fits": _line_fits(summary),
                 "situations": summary["situations"], "robot": robot}))
             return 0
 
         run_command(play)
     except BaseException:  # noqa: BLE001 - the parent reports it
         out.put(("error", keeper, traceback.format_exc()))
+
+
+def _line_fits(summary: dict) -> dict:
+    """The self-localisation's counts (the RPS's health): fits used, refused, none; searches of a lost keeper."""
+    figures = summary["health"].get("rps", {}).get("figures", {})
+    return {k: int(figures[k]) for k in ("fits_used", "fits_refused", "fits_none", "reopened", "searches", "relocalised")
+            if k in figures}
 
 
 def _oracle(seed: int, shots, on_target: dict, poll: Callable[[], None], progress) -> dict:

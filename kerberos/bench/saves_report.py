@@ -91,6 +91,7 @@ def summary(result: dict) -> dict:
         if "stereo" in data:
             block["stereo_relative_p95"] = data["stereo"]["relative"]["p95"]
             block["lockstep_timeouts"] = data["lockstep_timeouts"]
+            block["line_fits"] = data.get("line_fits", {})
         out["keepers"][name] = block
     out["unsaveable"] = {c: sum(1 for r in (oracle or {"shots": []})["shots"]
                                 if r["cls"] == c and r["on_target"] and r["outcome"] != "saved") for c in classes}
@@ -195,6 +196,11 @@ def format_table(s: dict) -> str:
                      f"never in {k['placed_ball_seen_s']['never'] or 'none'}; staging {k['staged_s_mean']} s; pose error "
                      f"max {k['pose_error_m_max']} m / {k['pose_error_deg_max']} deg, at the end "
                      f"{k['pose_error_m_last']} m")
+            fits = k.get("line_fits") or {}
+            if fits:
+                extra += (f"; line fits used {fits.get('fits_used', 0)}, refused {fits.get('fits_refused', 0)}, none "
+                          f"{fits.get('fits_none', 0)}; a lost keeper searched for {fits.get('searches', 0)} times, "
+                          f"found {fits.get('relocalised', 0)}")
             rx = k.get("reaction", {})
             if rx.get("moving_s", {}).get("n"):
                 extra += "; after the shot (p50 / p90, on target): " + ", ".join(

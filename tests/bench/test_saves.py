@@ -28,6 +28,8 @@ def test_the_bench_plays_every_keeper_and_writes_table_json_and_pictures(tmp_pat
     assert all(s[k] for s in doc["per_shot"] for k in ("seed", "project", "oracle"))
     stack = doc["keepers"]["project"]
     assert stack["lockstep_timeouts"] == 0 and "sign_changes_per_s_max" in stack
+    fits = stack["line_fits"]  # the keeper placed by the field's lines all along, never lost
+    assert fits["fits_used"] > 20 and fits["searches"] == 0
     assert stack["kicks_on_stuck_ball"] == 0 and doc["done_when"]["project_over_oracle"] is not None
     # counted from when the stack had the placed ball (soon: its cameras see it at once), and over
     # the whole staging, which holds at least as many changes
