@@ -158,8 +158,12 @@ def test_a_stop_that_meets_news_from_the_stack_still_stops_the_match():
     asyncio.run(main())
 
 
-@pytest.mark.parametrize("off_m, off_deg, searched", [(0.15, 4.0, 0), (0.45, 15.0, 1)])
-def test_a_keeper_put_down_off_its_spot_finds_itself_by_the_field_lines(off_m, off_deg, searched):
+# (metres and degrees off; the odometry's error below at least; fits taken at least; searches that found it)
+@pytest.mark.parametrize("off_m, off_deg, odo_min_m, fits_min, searched", [
+    (0.15, 4.0, 0.08, 100, 0),
+    (0.45, 15.0, 0.2, 80, 1),  # the first 1.7 s lost: fewer fits taken
+])
+def test_a_keeper_put_down_off_its_spot_finds_itself_by_the_field_lines(off_m, off_deg, odo_min_m, fits_min, searched):
     """The referee puts the keeper down off its base position and turned; nobody tells the stack.
     Odometry alone stays that far off all match; the RPS, correcting it by the lines the fisheye
     sees (seed 4.4.1), gets there within three seconds and stays within centimetres: 15 cm and 4
@@ -179,8 +183,8 @@ def test_a_keeper_put_down_off_its_spot_finds_itself_by_the_field_lines(off_m, o
     late = [e for e in result.pose_errors if e[0] - t0 > 3.0]
     assert len(late) > 40
     assert max(e[1] for e in late) < 0.03 and max(e[2] for e in late) < 1.0  # the RPS: m, deg
-    assert min(e[3] for e in late) > 0.5 * off_m  # odometry alone, at the same frames
+    assert min(e[3] for e in late) > odo_min_m  # odometry alone, at the same frames
     fits = s["health"]["rps"]["figures"]
-    assert fits["fits_used"] > 80 and fits["fits_used"] > 5 * fits["fits_refused"]
+    assert fits["fits_used"] > fits_min and fits["fits_used"] > 5 * fits["fits_refused"]
     assert fits["relocalised"] == searched and (fits["searches"] == 0) == (searched == 0)
     assert "keeper pose error (RPS: odometry + lines)" in format_table(s)
