@@ -384,7 +384,7 @@ class OdometryFix:
         return True
 
     @property
-    def lost(self) -> bool:
+    def search_due(self) -> bool:
         """No fit taken for ``relocalise_after`` frames: time to search (``search_pose``), every
         ``search_every`` frames while it lasts."""
         q, n = self.cfg, self.untaken_in_a_row

@@ -246,7 +246,7 @@ class RPS:
             return
         odo = self.me.odometry_at(msg.t_ns)
         points, fix = unpack_points_mm(msg.lines_xy_mm), self.me.fix
-        if not fix.update(odo, fit_pose(self.lines, points, fix.to_field(odo), self.cfg.localization)) and fix.lost:
+        if not fix.update(odo, fit_pose(self.lines, points, fix.to_field(odo), self.cfg.localization)) and fix.search_due:
             fix.relocalise(odo, search_pose(self.lines, points, fix.to_field(odo), self.cfg.localization))
 
     def state(self, now_ns: int, obs_source: str = "none", obs_seq: int = 0) -> WorldState:

@@ -221,18 +221,18 @@ def test_a_lost_correction_jumps_once_two_searches_agree():
     truth_c = (0.4, -0.3, math.radians(15.0))
     for _ in range(CFG.relocalise_after - 1):
         fix.update(HOME, None)
-        assert not fix.lost
+        assert not fix.search_due
     fix.update(HOME, None)
-    assert fix.lost
+    assert fix.search_due
     odo_a, odo_b = HOME, (HOME[0] + 0.1, HOME[1] + 0.2, HOME[2] + 0.1)
     assert not fix.relocalise(odo_a, _fit_at(OdometryFix.apply(truth_c, HOME[:2], odo_a)))
     assert fix.correction == (0.0, 0.0, 0.0)  # one search alone moves nothing
     for _ in range(CFG.search_every):
         fix.update(odo_b, None)
-    assert fix.lost  # searched again every search_every frames while it lasts
+    assert fix.search_due  # searched again every search_every frames while it lasts
     assert fix.relocalise(odo_b, _fit_at(OdometryFix.apply(truth_c, HOME[:2], odo_b)))
     assert fix.correction == pytest.approx(truth_c, abs=1e-9)
-    assert fix.counts["relocalised"] == 1 and fix.counts["searches"] == 2 and not fix.lost
+    assert fix.counts["relocalised"] == 1 and fix.counts["searches"] == 2 and not fix.search_due
     # a search that disagrees with the one before is not taken
     fix2 = OdometryFix(HOME[:2], CFG)
     assert not fix2.relocalise(HOME, _fit_at(OdometryFix.apply(truth_c, HOME[:2], HOME)))
