@@ -27,7 +27,9 @@ class DriveConfig:
     brake_mps2: float = 2.8
     tolerance_m: float = 0.01
     heading_gain: float = 3.0
-    lateral_gain: float = 3.0
+    # steering onto the target line: s^2 + heading_gain s + heading_gain lateral_gain v (a linear
+    # model), damping 0.71 at 1 m/s and 0.53 at 1.8 m/s; with 3 it was 0.5 and 0.37
+    lateral_gain: float = 1.5
     max_dt_s: float = 0.1  # a longer gap between commands does not mean a bigger speed step
     # commands reach the wheels this late (frame to board, measured on the robot; the lockstep
     # hall models 40 ms): the braking profile starts from where the commands in flight leave it
@@ -118,7 +120,12 @@ class BaseLineDrive:
         c, s = math.cos(pose.theta_rad), math.sin(pose.theta_rad)
         ex, ey = target_x_m - pose.x_m, target_y_m - pose.y_m
         along = ex * c + ey * s  # error along the drive direction
-        lateral = -ex * s + ey * c  # error to the left of the drive direction
+        # the target's line (through the target, along the target heading) to the left of the
+        # keeper: measured across that line, not across the keeper's own heading. Across its
+        # heading, a heading error counts times the distance still to go, and 1.6 m out the
+        # heading loop's gain was 3 * (1 + 3 * 1.6) = 17 rad/s: with the loop's 60-100 ms it
+        # swung 2-3 times a second on a still ball (docs/decisions.md)
+        lateral = -ex * math.sin(target_theta_rad) + ey * math.cos(target_theta_rad)
         vmax = min(max_speed_mps, self.robot.max_wheel_speed_mps)
         v_goal = self._speed_goal(along, vmax)
         accel = self.cfg.fast_accel_mps2 if mode == "fast" else self.cfg.accel_mps2
