@@ -119,6 +119,13 @@ class TrackConfig:
     # ... only for a kick seen soon: the old track's newest point at most this long before the
     # new first (a ball unseen for longer fits a slow path from anywhere: a ball placed anew)
     kick_origin_max_gap_s: float = 0.05
+    # the window looked back at: a point this many of its own errors off the line through the
+    # others (leave one out; the height less gravity's fall in the air), whose leaving puts every
+    # other point within it, is dropped; the gate only sees a point against the track before it,
+    # and a young track's gate is wide (None: no look back). Only from ``outlier_min_points``
+    # on (fewer points cannot tell which one is off), and never the newest point (the gate's)
+    outlier_sigmas: float | None = 5.0
+    outlier_min_points: int = 5
     fit_gravity: bool = False
     ballistics: BallisticsConfig = field(default_factory=BallisticsConfig)
     kalman: KalmanConfig = field(default_factory=KalmanConfig)
@@ -140,6 +147,9 @@ class TrackConfig:
                 raise ValueError(f"track.{name} must not be negative, got {getattr(self, name)}")
         if self.kick_origin_sigmas is not None and self.kick_origin_sigmas <= 0:
             raise ValueError(f"track.kick_origin_sigmas must be positive (or none), got {self.kick_origin_sigmas}")
+        if self.outlier_sigmas is not None and (self.outlier_sigmas <= 0 or self.outlier_min_points < 4):
+            raise ValueError("track: need outlier_sigmas > 0 (or none) and outlier_min_points >= 4, "
+                             f"got {self.outlier_sigmas} and {self.outlier_min_points}")
         if self.kick_origin_m is not None and self.kick_origin_m < 0:
             raise ValueError(f"track.kick_origin_m must not be negative, got {self.kick_origin_m}")
 
@@ -239,6 +249,56 @@ def make_model(cfg: TrackConfig, ball_radius_m: float) -> TrackModel:
                        cfg.min_points)
 
 
+def window_outlier(pts: list[tuple[float, float, float, float, float]], sigmas: float, fall_mps2: float = 0.0,
+                   three_d: bool = True) -> int | None:
+    """The index of the one point of ``pts`` (t_s, x, y, z, sigma_m; in time order) that lies
+    more than ``sigmas`` of its error off the weighted straight line through the others, when
+    without it every other point lies within that of the line through the rest; None if there
+    is none (or more than one: a bend is the gate's, seed 5.2.4). The newest point is never
+    the one. The height counts with ``fall_mps2`` t^2 added (gravity's fall in the air), and
+    only with ``three_d``. The errors are grown by how much more the other points scatter
+    than they say (points that all claim too little are no outliers).
+
+    Leave-one-out residuals of a weighted line (per axis, the same weights) come from the fit
+    of all the points: e_i / (1 - h_i), with variance sigma_i^2 / (1 - h_i).
+    """
+    n = len(pts)
+    if n < 4:
+        return None
+    ws = [1.0 / p[4] ** 2 for p in pts]
+    axes = 3 if three_d else 2
+
+    def fit(use: list[int]) -> tuple[list[float], float]:
+        """Each point's leave-one-out distance in its errors, and the fit's chi^2 per degree of
+        freedom on the axis that scatters most."""
+        sw = sum(ws[j] for j in use)
+        tm = sum(ws[j] * pts[j][0] for j in use) / sw
+        stt = sum(ws[j] * (pts[j][0] - tm) ** 2 for j in use)
+        if stt <= 0.0:
+            return [0.0] * len(use), 1.0
+        lev = [ws[j] * (1.0 / sw + (pts[j][0] - tm) ** 2 / stt) for j in use]
+        z2, chi2 = [0.0] * len(use), 0.0  # chi2: the axis that scatters most
+        for k in range(axes):
+            chi2_k = 0.0
+            vals = [pts[j][1 + k] + (fall_mps2 * pts[j][0] ** 2 if k == 2 else 0.0) for j in use]
+            vm = sum(ws[j] * v for j, v in zip(use, vals)) / sw
+            slope = sum(ws[j] * (pts[j][0] - tm) * (v - vm) for j, v in zip(use, vals)) / stt
+            for m, (j, v) in enumerate(zip(use, vals)):
+                e2 = ws[j] * (v - vm - slope * (pts[j][0] - tm)) ** 2
+                chi2_k += e2
+                z2[m] += e2 / max(1.0 - lev[m], 1e-6)
+            chi2 = max(chi2, chi2_k)
+        return [math.sqrt(v) for v in z2], chi2 / max(1, len(use) - 2)
+
+    z, _ = fit(list(range(n)))
+    worst = max(range(n - 1), key=lambda j: z[j])
+    if z[worst] <= sigmas:
+        return None
+    z_rest, scale = fit([j for j in range(n) if j != worst])
+    gate = sigmas * math.sqrt(max(1.0, scale))
+    return worst if z[worst] > gate and max(z_rest) <= gate else None
+
+
 class BallTrack:
     """The ball's track: ``cfg.model`` behind the residual gate, in integer nanoseconds."""
 
@@ -248,6 +308,7 @@ class BallTrack:
         self._gate = ResidualGate(cfg.reset_residual_m, cfg.suspect_residual_m, cfg.reset_sigmas,
                                   cfg.confirm_cos, cfg.suspect_sigmas, cfg.max_speed_mps)
         self.resets = 0
+        self.dropped = 0  # points the look back dropped
         self.clear()
 
     def clear(self) -> None:
@@ -309,7 +370,21 @@ class BallTrack:
         self._append(*point, sigma_m)
         if self._kick_from is not None:
             self._place_kick_origin()
+        self._drop_outlier()
         return False
+
+    def _drop_outlier(self) -> None:
+        """Look back over the model's points (``TrackConfig.outlier_sigmas``); drop one if off."""
+        cfg = self.cfg
+        n = len(self._model)
+        if cfg.outlier_sigmas is None or n < cfg.outlier_min_points or isinstance(self._model, KalmanModel):
+            return
+        pts = list(self._window)[-n:]
+        fall = 0.5 * cfg.ballistics.g_mps2 if self._model.airborne else 0.0
+        i = window_outlier(pts, cfg.outlier_sigmas, fall, three_d=self._model.three_d)
+        if i is not None:
+            self.dropped += 1
+            self._refit(pts[:i] + pts[i + 1:])
 
     def _restart(self, points, sigma_m: float, held) -> None:
         """A new track from ``points`` (the gate's restart: ``held``, the point the gate held

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from kerberos.world import track as tr
-from kerberos.world.ball_track import BallTrack, TrackConfig
+from kerberos.world.ball_track import BallTrack, TrackConfig, window_outlier
 from kerberos.world.track import SlidingLinearModel, SlidingParabolicModel
 
 NS = 1_000_000_000
@@ -309,3 +309,69 @@ def test_uncertainty_shrinks_with_points_and_grows_when_they_scatter_more_than_t
     scattered = unc(10, 0.05)  # the points claim 1 cm and scatter 5 cm: the figures follow the scatter
     assert scattered.var_m2[1] > 5 * many.var_m2[1]
     assert BallTrack().uncertainty(T0_NS) is None
+
+
+def _line(n, v=(-5.0, 1.0, 0.0), noise=0.01, seed=3, fall=0.0, vz=0.0):
+    """n points 40 ms apart of a ball from (-1, 0, 0.11) at v (t_s, x, y, z, sigma_m), each axis off by noise."""
+    rng = np.random.default_rng(seed)
+    pts = []
+    for i in range(n):
+        t = i * 0.04
+        x, y = -1.0 + v[0] * t + rng.normal(0, noise), v[1] * t + rng.normal(0, noise)
+        z = 0.11 + vz * t - fall * t * t + rng.normal(0, noise)
+        pts.append((t, x, y, z, noise))
+    return pts
+
+
+@pytest.mark.parametrize("seed", [3, 4, 5])
+@pytest.mark.parametrize("bad", [0, 2, 5])
+def test_the_look_back_finds_the_one_point_off_the_line_of_the_others(bad, seed):
+    pts = _line(8, seed=seed)
+    t, x, y, z, s = pts[bad]
+    pts[bad] = (t, x + 0.12, y - 0.09, z, s)  # 15 of its errors off, as a stereo fix of the tail
+    assert window_outlier(pts, 5.0) == bad
+    assert window_outlier(_line(8, seed=seed), 5.0) is None  # the same points without it: nothing
+
+
+def test_the_look_back_leaves_the_newest_point_a_bend_and_points_that_all_claim_too_little():
+    pts = _line(8)
+    t, x, y, z, s = pts[-1]
+    assert window_outlier(pts[:-1] + [(t, x + 0.1, y, z, s)], 5.0) is None  # the newest: the gate's
+    bent = _line(5) + [(p[0], p[1], p[2] + 0.5 * (p[0] - 0.16), p[3], p[4]) for p in _line(9)[5:]]
+    assert window_outlier(bent, 5.0) is None  # deflected after the fifth point: more than one off
+    assert window_outlier(_line(10, noise=0.05), 5.0) is None
+    claimed = [(p[0], p[1], p[2], p[3], 0.01) for p in _line(10, noise=0.05)]  # scatter 5 cm, claim 1 cm
+    assert window_outlier(claimed, 5.0) is None
+    assert window_outlier(_line(3), 5.0) is None  # three points cannot tell which is off
+
+
+def test_the_look_back_takes_a_lob_with_gravity_and_finds_a_point_off_its_arc():
+    g = 9.81 / 2
+    arc = _line(9, v=(-4.0, 0.5, 0.0), fall=g, vz=4.0)
+    assert window_outlier(arc, 5.0, fall_mps2=g) is None
+    t, x, y, z, s = arc[3]
+    arc[3] = (t, x, y, z + 0.12, s)
+    assert window_outlier(arc, 5.0, fall_mps2=g) == 3
+
+
+def test_a_track_drops_a_stray_first_point_that_its_gate_let_in():
+    """The first point of a track has no gate; the look back drops it once the others disagree."""
+    def crossing(first_off_m):
+        track = BallTrack()
+        v = (-5.0, 1.2)
+        for i in range(8):
+            t = i * 0.04
+            x, y = -0.5 + v[0] * t, 0.3 + v[1] * t
+            if i == 0:
+                y += first_off_m
+            track.add(T0_NS + int(t * 1e9), x, y, 0.11, 0.01)
+        return track, track.crossing_x(-4.15, T0_NS + int(0.28 * 1e9))
+
+    clean, c0 = crossing(0.0)
+    stray, c1 = crossing(0.12)
+    assert clean.dropped == 0 and stray.dropped == 1
+    assert abs(c1[1] - c0[1]) < 0.01
+    off = BallTrack(TrackConfig(outlier_sigmas=None))
+    assert off.cfg.outlier_sigmas is None
+    with pytest.raises(ValueError, match="outlier"):
+        TrackConfig(outlier_min_points=3)
