@@ -124,7 +124,7 @@ class BaseLineDrive:
         # keeper: measured across that line, not across the keeper's own heading. Across its
         # heading, a heading error counts times the distance still to go, and 1.6 m out the
         # heading loop's gain was 3 * (1 + 3 * 1.6) = 17 rad/s: with the loop's 60-100 ms it
-        # swung 2-3 times a second on a still ball (docs/decisions.md)
+        # swung 2-5 times a second on a still ball (docs/decisions.md)
         lateral = -ex * math.sin(target_theta_rad) + ey * math.cos(target_theta_rad)
         vmax = min(max_speed_mps, self.robot.max_wheel_speed_mps)
         v_goal = self._speed_goal(along, vmax)

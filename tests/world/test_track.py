@@ -356,8 +356,8 @@ def test_the_look_back_takes_a_lob_with_gravity_and_finds_a_point_off_its_arc():
 
 def test_a_track_drops_a_stray_first_point_that_its_gate_let_in():
     """The first point of a track has no gate; the look back drops it once the others disagree."""
-    def crossing(first_off_m):
-        track = BallTrack()
+    def crossing(first_off_m, cfg=TrackConfig()):
+        track = BallTrack(cfg)
         v = (-5.0, 1.2)
         for i in range(8):
             t = i * 0.04
@@ -371,7 +371,7 @@ def test_a_track_drops_a_stray_first_point_that_its_gate_let_in():
     stray, c1 = crossing(0.12)
     assert clean.dropped == 0 and stray.dropped == 1
     assert abs(c1[1] - c0[1]) < 0.01
-    off = BallTrack(TrackConfig(outlier_sigmas=None))
-    assert off.cfg.outlier_sigmas is None
+    kept, c2 = crossing(0.12, TrackConfig(outlier_sigmas=None))  # without the look back the stray point stays
+    assert kept.dropped == 0 and abs(c2[1] - c0[1]) > 3 * abs(c1[1] - c0[1]) + 0.01
     with pytest.raises(ValueError, match="outlier"):
         TrackConfig(outlier_min_points=3)
