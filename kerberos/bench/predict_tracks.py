@@ -69,9 +69,10 @@ class TruePath:
         return float(t), float(y0 + w * (y1 - y0)), float(z0 + w * (z1 - z0))
 
     def next_landing(self, t_s: float) -> tuple[float, float, float] | None:
-        """The first ground impact after ``t_s``, if nothing else is touched before it."""
+        """The first ground impact at or after ``t_s`` (a frame taken in the step of a bounce
+        is at that bounce, as the models' ``landing`` says), if nothing else is touched before it."""
         for land in self.landings:
-            if land[0] > t_s:
+            if land[0] >= t_s:
                 if any(t_s < c < land[0] for c in self.contacts_t):
                     return None
                 return land

@@ -3,9 +3,11 @@
 import json
 
 import cv2
+import numpy as np
 
 from kerberos import cli
 from kerberos.bench import predict, predict_plot, predict_report
+from kerberos.bench import predict_tracks as pt
 from kerberos.world.ball_track import MODELS, TrackConfig
 
 
@@ -45,3 +47,15 @@ def test_cli_bench_predict(tmp_path, capsys):
     assert "track prediction" in capsys.readouterr().out
     assert set(json.loads(out.read_text())) >= {"models", "crossing_error_m_at_0_5s", "landing_error_m_at_0_5s",
                                                 "tables", "curves", "config"}
+
+
+def test_a_frame_taken_in_the_step_of_a_bounce_is_at_that_bounce():
+    """The truth a landing prediction is held against: the models' ``landing`` gives the next
+    landing at or after now, so a frame in the very step of a bounce is at that bounce (once a
+    lob's second landing was charged 1.6 m against a track that named the bounce under way)."""
+    path = pt.TruePath("lob", np.array([0.0, 0.5, 0.9]), np.zeros((3, 3)),
+                       ((0.5, -3.0, 0.2), (0.9, -4.0, 0.5)), ())
+    assert path.next_landing(0.2) == (0.5, -3.0, 0.2)
+    assert path.next_landing(0.5) == (0.5, -3.0, 0.2)
+    assert path.next_landing(0.51) == (0.9, -4.0, 0.5)
+    assert path.next_landing(0.95) is None
