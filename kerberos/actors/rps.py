@@ -32,8 +32,8 @@ class RPSKeeper(Actor):
         # the fixes used and refused by reason (kerberos.world.rps), in its health
         for k, n in self.core.counts.items():
             self.stats.extra[self._figure[k]] = n
-        track = self.core.ball.track  # kicks and rebounds that restarted it; points its look back dropped
-        self.stats.extra["track_resets"], self.stats.extra["track_dropped"] = track.resets, track.dropped
+        track = self.core.ball.track  # kicks and rebounds that restarted it (and undone); points its look back dropped
+        self.stats.extra.update(track_resets=track.resets, track_reverted=track.reverted, track_dropped=track.dropped)
         if msg.source == "fisheye":  # the self-localisation's fits (kerberos.world.localization)
             self.stats.extra.update(self.core.me.fix.counts)
         return [Out("world_state", state)]

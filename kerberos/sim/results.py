@@ -174,9 +174,10 @@ def format_table(s: dict) -> str:
                      f"{fixes.get('used', 0)} ({fixes.get('late', 0)} late) / {refused or 'none'}; "
                      f"no ball in {fixes.get('unseen', 0)}, track restarted on still floor fixes {fixes.get('still_floor', 0)}"))
     figures = s["health"].get("rps", {}).get("figures", {})
-    if "track_resets" in figures:  # kerberos.world.ball_track: kicks and rebounds; the look back's drops
-        rows.append(("ball track resets / points dropped looking back",
-                     f"{int(figures['track_resets'])} / {int(figures.get('track_dropped', 0))}"))
+    if "track_resets" in figures:  # kerberos.world.ball_track: kicks and rebounds (undone); the look back's drops
+        rows.append(("ball track resets (undone) / points dropped looking back",
+                     f"{int(figures['track_resets'])} ({int(figures.get('track_reverted', 0))}) / "
+                     f"{int(figures.get('track_dropped', 0))}"))
     sp = s.get("self_pose")
     if sp and sp["n"]:
         for k, label in (("rps", "keeper pose error (RPS: odometry + lines)"), ("odometry", "keeper pose error (odometry alone)")):

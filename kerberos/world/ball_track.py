@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 from kerberos.world.ballistics import BallisticsConfig
-from kerberos.world.gate import HOLD, RESET, ResidualGate
+from kerberos.world.gate import ACCEPT, HOLD, RESET, ResidualGate
 from kerberos.world.kalman import KalmanConfig, KalmanModel
 from kerberos.world.parabolic3d import Parabolic3DModel
 from kerberos.world.track import SlidingLinearModel, SlidingParabolicModel
@@ -126,6 +126,10 @@ class TrackConfig:
     # on (fewer points cannot tell which one is off), and never the newest point (the gate's)
     outlier_sigmas: float | None = 5.0
     outlier_min_points: int = 5
+    # after a reset the old track is kept for this many points: one that lies within the old
+    # track's suspect gate takes it back, and the reset is undone (two tail fixes in a row, to
+    # the same side, are no rebound; a kick's points only get further from the old track). 0: never
+    revert_points: int = 2
     fit_gravity: bool = False
     ballistics: BallisticsConfig = field(default_factory=BallisticsConfig)
     kalman: KalmanConfig = field(default_factory=KalmanConfig)
@@ -147,6 +151,8 @@ class TrackConfig:
                 raise ValueError(f"track.{name} must not be negative, got {getattr(self, name)}")
         if self.kick_origin_sigmas is not None and self.kick_origin_sigmas <= 0:
             raise ValueError(f"track.kick_origin_sigmas must be positive (or none), got {self.kick_origin_sigmas}")
+        if self.revert_points < 0:
+            raise ValueError(f"track.revert_points must be 0 or more, got {self.revert_points}")
         if self.outlier_sigmas is not None and (self.outlier_sigmas <= 0 or self.outlier_min_points < 4):
             raise ValueError("track: need outlier_sigmas > 0 (or none) and outlier_min_points >= 4, "
                              f"got {self.outlier_sigmas} and {self.outlier_min_points}")
@@ -305,11 +311,16 @@ class BallTrack:
     def __init__(self, cfg: TrackConfig = TrackConfig(), ball_radius_m: float = 0.11) -> None:
         self.cfg, self.ball_radius_m = cfg, ball_radius_m
         self._model = make_model(cfg, ball_radius_m)
-        self._gate = ResidualGate(cfg.reset_residual_m, cfg.suspect_residual_m, cfg.reset_sigmas,
-                                  cfg.confirm_cos, cfg.suspect_sigmas, cfg.max_speed_mps)
+        self._gate = self._new_gate()
         self.resets = 0
         self.dropped = 0  # points the look back dropped
+        self.reverted = 0  # resets undone (``TrackConfig.revert_points``)
         self.clear()
+
+    def _new_gate(self) -> ResidualGate:
+        cfg = self.cfg
+        return ResidualGate(cfg.reset_residual_m, cfg.suspect_residual_m, cfg.reset_sigmas,
+                            cfg.confirm_cos, cfg.suspect_sigmas, cfg.max_speed_mps)
 
     def clear(self) -> None:
         self._model.clear()
@@ -319,6 +330,8 @@ class BallTrack:
         self._window: deque[tuple[float, float, float, float, float]] = deque(maxlen=self.cfg.n_points)
         self._kick_from: tuple[int, tuple, tuple, float] | None = None  # where the old track was left
         self._held_sigma_m = 0.0  # the error of the point the gate holds
+        self._before_reset: BallTrack | None = None  # the old track, kept for revert_points points
+        self._revert_left = 0
 
     def __len__(self) -> int:
         return len(self._model)
@@ -358,9 +371,13 @@ class BallTrack:
         if newest is not None and t_ns < newest[0]:
             self.add_late(t_ns, x_m, y_m, z_m, sigma_m)
             return False
+        if self._before_reset is not None:
+            self._revert_if_old_holds(point, sigma_m)
         if self.ready:
             held = self._gate.pending
             verdict = self._gate.check(point, self._residual(point), sigma_m, self._suspect_gate(t_ns, sigma_m))
+            if verdict.action != ACCEPT and self._young_look_back(point, sigma_m, held):
+                return False
             if verdict.action == RESET:
                 self._restart(verdict.restart, sigma_m, held)
                 return True
@@ -386,13 +403,62 @@ class BallTrack:
             self.dropped += 1
             self._refit(pts[:i] + pts[i + 1:])
 
+    def _young_look_back(self, point, sigma_m: float, held) -> bool:
+        """A young track (fewer than ``outlier_min_points``, where the look back after each point
+        cannot run) that disagrees with ``point``: if one of its own points lies off the line
+        through the others and ``point`` (and the point the gate held), that one is dropped and
+        the new ones taken (True). A tail fix among a kick's first three points bends their fit,
+        and the good points after it were held and then started a track of their own, anchored
+        where the bent one was left."""
+        cfg = self.cfg
+        n = len(self._model)
+        if cfg.outlier_sigmas is None or n >= cfg.outlier_min_points or isinstance(self._model, KalmanModel):
+            return False
+        pts = list(self._window)[-n:]
+        new = [(self._t(point[0]), *point[1:], max(sigma_m, MIN_SIGMA_M))]
+        if held is not None and held[0] < point[0]:
+            new.insert(0, (self._t(held[0]), *held[1:], max(self._held_sigma_m, MIN_SIGMA_M)))
+        if new[0][0] <= pts[-1][0]:
+            return False
+        fall = 0.5 * cfg.ballistics.g_mps2 if self._model.airborne else 0.0
+        i = window_outlier(pts + new, cfg.outlier_sigmas, fall, three_d=self._model.three_d)
+        if i is None or i >= n:
+            return False
+        self.dropped += 1
+        self._gate.clear()
+        self._refit(pts[:i] + pts[i + 1:] + new)
+        self._last = point
+        if self._kick_from is not None:
+            self._place_kick_origin()
+        return True
+
+    def _revert_if_old_holds(self, point, sigma_m: float) -> None:
+        """Undo the last reset when ``point`` lies within the old track's suspect gate."""
+        old, self._before_reset = self._before_reset, None
+        gate = old._suspect_gate(point[0], sigma_m)
+        gate = max(self.cfg.suspect_residual_m if gate is None else gate, self.cfg.suspect_sigmas * sigma_m)
+        if old.residual_m(*point) > gate:
+            self._revert_left -= 1
+            self._before_reset = old if self._revert_left > 0 else None
+            return
+        counts = self.resets, self.dropped, self.reverted + 1
+        self.__dict__.update(old.__dict__)
+        self.resets, self.dropped, self.reverted = counts
+
     def _restart(self, points, sigma_m: float, held) -> None:
         """A new track from ``points`` (the gate's restart: ``held``, the point the gate held
         before, with its own error if among them, the others with ``sigma_m``), anchored where
-        the old one was left."""
+        the old one was left. The old one is kept aside for ``revert_points`` points."""
         origin = self._leave_point()
         held_sigma = self._held_sigma_m
+        old = None
+        if self.cfg.revert_points > 0 and self.ready:
+            old = BallTrack.__new__(BallTrack)
+            old.__dict__.update(self.__dict__)
+            old._before_reset = None
+            self._model, self._gate = make_model(self.cfg, self.ball_radius_m), self._new_gate()
         self.clear()
+        self._before_reset, self._revert_left = old, self.cfg.revert_points
         self.resets += 1
         for p in points:
             self._append(*p, held_sigma if p == held else sigma_m)

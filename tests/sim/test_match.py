@@ -54,9 +54,10 @@ def test_short_match_with_one_process_per_actor_saves_and_localises():
     assert fixes["fixes_used"] > 10 and {"fixes_unseen", "fixes_outside", "fixes_late"} <= set(fixes)
     row = re.search(r"RPS fixes used / refused\s+(\d+) \(\d+ late\) / ", format_table(s))
     assert row and int(row.group(1)) == fixes["fixes_used"]
-    assert fixes["track_resets"] >= 3 and "track_dropped" in fixes  # each of the 3 shots restarted the track
-    row = re.search(r"ball track resets / points dropped looking back\s+(\d+) / (\d+)", format_table(s))
-    assert row and int(row.group(1)) == fixes["track_resets"] and int(row.group(2)) == fixes["track_dropped"]
+    assert fixes["track_resets"] >= 3 and {"track_dropped", "track_reverted"} <= set(fixes)  # each of the 3 shots restarted it
+    row = re.search(r"ball track resets \(undone\) / points dropped looking back\s+(\d+) \((\d+)\) / (\d+)",
+                    format_table(s))
+    assert row and [int(g) for g in row.groups()] == [fixes[k] for k in ("track_resets", "track_reverted", "track_dropped")]
 
 
 def test_the_projects_smooth_head_localises_a_moving_ball_as_well():

@@ -375,3 +375,70 @@ def test_a_track_drops_a_stray_first_point_that_its_gate_let_in():
     assert kept.dropped == 0 and abs(c2[1] - c0[1]) > 3 * abs(c1[1] - c0[1]) + 0.01
     with pytest.raises(ValueError, match="outlier"):
         TrackConfig(outlier_min_points=3)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_young_track_drops_its_stray_point_rather_than_the_good_ones_after_it(seed):
+    """A tail fix as a lob's third point bends the first three points' fit; the gate then held
+    the good point after it and restarted from the next, anchored where the bent track was
+    left (bench predict's lobs seen 9 frames that landed 0.27-0.36 m off, seed 11). The young
+    look back drops the stray point instead, at once."""
+    def follow(cfg):
+        """The track, and its landing error after each point (None: no landing)."""
+        track, v0, p0 = BallTrack(cfg), (-2.6, 0.3, 4.3), (-2.35, -1.02, 0.11)
+        true = _lob(2 * v0[2] / 9.81, v0=v0, p0=p0)  # back down at 0.11 m
+        rng, errs = np.random.default_rng(seed), []
+        for i in range(6):
+            t = 0.026 + i * 0.04
+            x, y, z = (c + rng.normal(0.0, 0.004) for c in _lob(t, v0=v0, p0=p0))
+            if i == 2:
+                x, y, z = x + 0.07, y + 0.04, z - 0.11  # 0.135 m off, 17 of its 8 mm
+            track.add(T0_NS + round(t * NS), x, y, z, 0.008)
+            land = track.landing(T0_NS + round(t * NS))
+            errs.append(math.hypot(land[1] - true[0], land[2] - true[1]) if land else None)
+        return track, errs
+
+    young, errs = follow(TrackConfig())
+    assert young.resets == 0 and young.dropped == 1
+    assert errs[2] > 0.5 and all(e < 0.15 for e in errs[3:])  # bent by the stray point, then mended
+    bent, errs_bent = follow(TrackConfig(outlier_sigmas=None))  # no look back: the good points restarted it
+    assert bent.resets == 1 and errs_bent[3] > 0.5 and errs_bent[4] is None
+
+
+def _two_tail_fixes(cfg, deflect_at=None, seed=4):
+    """A ground shot at 4.3 m/s seen every 40 ms with 1 cm noise; frames 12 and 13 are tail
+    fixes, 0.14 m and 0.11 m off to the same side (or, with ``deflect_at``, the ball really
+    turns there). Returns the track and its crossing error at the base line after frame 15."""
+    rng = np.random.default_rng(seed)
+    track, v = BallTrack(cfg), np.array([-4.2, 0.9])
+    p, v_after = np.array([-0.3, -1.7]), np.array([-3.0, 3.0])
+    truth = None
+    for i in range(16):
+        if deflect_at is not None and i == deflect_at:
+            v = v_after
+        p = p + v * 0.04
+        q = p + rng.normal(0.0, 0.01, 2)
+        if deflect_at is None and i in (12, 13):
+            q = q + ((0.10, 0.10) if i == 12 else (0.06, 0.09))
+        track.add(T0_NS + i * 40_000_000, q[0], q[1], 0.11, sigma_m=0.01)
+    t_cross = (-4.15 - p[0]) / v[0]
+    truth = p[1] + v[1] * t_cross
+    c = track.crossing_x(-4.15, T0_NS + 15 * 40_000_000)
+    return track, abs(c[1] - truth) if c else math.inf
+
+
+def test_two_tail_fixes_in_a_row_are_no_rebound_once_the_next_point_is_on_the_old_track():
+    """The gate takes two points in a row off to the same side for a rebound and starts over
+    from them (seed 5.2.4). The old track is kept for ``revert_points`` points: the next one on
+    it undoes the reset (bench predict's ground shots seen 19 and 32 frames that crossed 0.97 m
+    off or not at all, seed 12); a ball that really turned gets further from it and stays reset."""
+    track, err = _two_tail_fixes(TrackConfig())
+    assert track.resets == 1 and track.reverted == 1 and len(track) == 10
+    assert err < 0.05
+    restarted, err_restarted = _two_tail_fixes(TrackConfig(revert_points=0))
+    assert restarted.resets == 1 and restarted.reverted == 0 and len(restarted) == 4
+    assert err_restarted > 3 * err
+    turned, _ = _two_tail_fixes(TrackConfig(), deflect_at=12)
+    assert turned.resets == 1 and turned.reverted == 0
+    with pytest.raises(ValueError, match="revert_points"):
+        TrackConfig(revert_points=-1)
