@@ -128,8 +128,11 @@ class TrackConfig:
     outlier_min_points: int = 5
     # after a reset the old track is kept for this many points: one that lies within the old
     # track's suspect gate takes it back, and the reset is undone (two tail fixes in a row, to
-    # the same side, are no rebound; a kick's points only get further from the old track). 0: never
-    revert_points: int = 2
+    # the same side, are no rebound; a kick's points only get further from the old track). 0: never.
+    # Off by default: with 2 the put-down keeper of tests/sim/test_match.py saves its first shot
+    # by a hard turn, and the lines' heading correction (0.15 degrees a frame at most) lags it to
+    # 1.2 degrees; docs/world-model.md has what 2 measured
+    revert_points: int = 0
     fit_gravity: bool = False
     ballistics: BallisticsConfig = field(default_factory=BallisticsConfig)
     kalman: KalmanConfig = field(default_factory=KalmanConfig)

@@ -432,13 +432,13 @@ def test_two_tail_fixes_in_a_row_are_no_rebound_once_the_next_point_is_on_the_ol
     from them (seed 5.2.4). The old track is kept for ``revert_points`` points: the next one on
     it undoes the reset (bench predict's ground shots seen 19 and 32 frames that crossed 0.97 m
     off or not at all, seed 12); a ball that really turned gets further from it and stays reset."""
-    track, err = _two_tail_fixes(TrackConfig())
+    track, err = _two_tail_fixes(TrackConfig(revert_points=2))
     assert track.resets == 1 and track.reverted == 1 and len(track) == 10
     assert err < 0.05
-    restarted, err_restarted = _two_tail_fixes(TrackConfig(revert_points=0))
+    restarted, err_restarted = _two_tail_fixes(TrackConfig())  # off by default (TrackConfig's note)
     assert restarted.resets == 1 and restarted.reverted == 0 and len(restarted) == 4
     assert err_restarted > 3 * err
-    turned, _ = _two_tail_fixes(TrackConfig(), deflect_at=12)
+    turned, _ = _two_tail_fixes(TrackConfig(revert_points=2), deflect_at=12)
     assert turned.resets == 1 and turned.reverted == 0
     with pytest.raises(ValueError, match="revert_points"):
         TrackConfig(revert_points=-1)
