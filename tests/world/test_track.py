@@ -412,7 +412,6 @@ def _two_tail_fixes(cfg, deflect_at=None, seed=4):
     rng = np.random.default_rng(seed)
     track, v = BallTrack(cfg), np.array([-4.2, 0.9])
     p, v_after = np.array([-0.3, -1.7]), np.array([-3.0, 3.0])
-    truth = None
     for i in range(16):
         if deflect_at is not None and i == deflect_at:
             v = v_after
