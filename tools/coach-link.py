@@ -68,6 +68,16 @@ async def main():
     cfg = BusConfig(robot="coach", connect=(sys.argv[1],), start_over_if_unheard=True, **json.loads(sys.argv[2]))
     stay_s = float(sys.argv[3])  # 0: report the first view (join); else every view's age for this long
     after_s = float(sys.argv[4]) if len(sys.argv) > 4 else 0.0  # join: then the ages of this long's views
+    async def watch_loop():  # a view can come late because this loop could not run: logged beside them
+        last = time.monotonic()
+        while True:
+            await asyncio.sleep(0.05)
+            now = time.monotonic()
+            if now - last > 0.25:
+                logging.info("the coach's loop stood still %.3f s", now - last - 0.05)
+            last = now
+
+    watcher = asyncio.get_running_loop().create_task(watch_loop())
     async with Bus(cfg) as bus:
         views, ages, last_seq, joined = Inbox(), [], 0, None
         bus.subscribe("coach_view", views, robot=keys.ANY_ROBOT)
@@ -78,6 +88,8 @@ async def main():
                     last_seq = v.seq
                     if stay_s or joined is not None:
                         ages.append((time.time_ns() - v.t_ns) / 1e9)
+                        if ages[-1] > 0.3:  # what came old, beside the links' log lines
+                            logging.info("old view: seq %d, %.3f s old", v.seq, ages[-1])
                     joined = joined or time.monotonic() - t0
             if not stay_s and joined is not None and time.monotonic() - t0 >= joined + after_s:
                 if after_s:  # the oldest view after joining
@@ -133,7 +145,7 @@ def join(h, ep: str, args) -> None:
         t, over = _result(res.stdout)
         times.append(float(t))
         olds.append(next((float(ln.split()[1]) for ln in res.stdout.splitlines() if ln.startswith("AFTER ")), 0.0))
-        if args.logs and times[-1] > 3:  # the slow ones' link logs, to see where the time went
+        if args.logs and (times[-1] > 3 or olds[-1] > 0.5):  # the slow or stale ones' link logs, to see why
             Path(args.logs).mkdir(parents=True, exist_ok=True)
             (Path(args.logs) / f"join-{len(times):03d}.log").write_text(res.stderr)
         overs.append(over)
