@@ -198,7 +198,7 @@ def main() -> int:
                     help="join: seconds of clean link between trials (longer than the 3 s lease: the last coach is gone)")
     ap.add_argument("--separate", type=int, default=0,
                     help="join: start this many coach processes at once per trial and count the first to hear")
-    ap.add_argument("--logs", help="join: write the coach's log of each trial over 3 s into this directory")
+    ap.add_argument("--logs", help="join: write the coach's log of each trial over 3 s, or with a view over 0.5 s old, into this directory")
     args = ap.parse_args()
     from tests.support.netns import TwoHosts, unavailable
 
