@@ -77,7 +77,7 @@ async def main():
                 logging.info("the coach's loop stood still %.3f s", now - last - 0.05)
             last = now
 
-    watcher = asyncio.get_running_loop().create_task(watch_loop())
+    watcher = asyncio.get_running_loop().create_task(watch_loop())  # held: the loop keeps only a weak reference
     async with Bus(cfg) as bus:
         views, ages, last_seq, joined = Inbox(), [], 0, None
         bus.subscribe("coach_view", views, robot=keys.ANY_ROBOT)
