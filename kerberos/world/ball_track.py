@@ -109,6 +109,10 @@ class TrackConfig:
     kick_origin_m: float | None = 0.20
     # a velocity change smaller than this is no kick to anchor (a ball at rest placed anew)
     kick_origin_min_speed_mps: float = 0.3
+    # ... nor one within this many of the old track's own velocity error: a young track bent by
+    # one far stereo fix (taken while the head turned) "moves", and the good points after it
+    # would be anchored on its made-up path (seed 3's staging 234 of the saves suite)
+    kick_origin_speed_sigmas: float = 2.0
     # the new points time the old track's point once they span this long (two fixes a few
     # milliseconds apart time nothing)
     kick_origin_min_span_s: float = 0.02
@@ -149,7 +153,8 @@ class TrackConfig:
                              f"got {self.suspect_track_sigmas} and {self.suspect_floor_m}")
         if self.max_speed_mps is not None and self.max_speed_mps <= 0:
             raise ValueError(f"track.max_speed_mps must be positive (or none), got {self.max_speed_mps}")
-        for name in ("late_max_s", "kick_origin_min_speed_mps", "kick_origin_min_span_s", "kick_origin_max_gap_s"):
+        for name in ("late_max_s", "kick_origin_min_speed_mps", "kick_origin_speed_sigmas", "kick_origin_min_span_s",
+                     "kick_origin_max_gap_s"):
             if getattr(self, name) < 0:
                 raise ValueError(f"track.{name} must not be negative, got {getattr(self, name)}")
         if self.kick_origin_sigmas is not None and self.kick_origin_sigmas <= 0:
@@ -331,7 +336,8 @@ class BallTrack:
         self._t_base_ns = 0
         self._last: tuple[int, float, float, float] | None = None  # newest point in the model
         self._window: deque[tuple[float, float, float, float, float]] = deque(maxlen=self.cfg.n_points)
-        self._kick_from: tuple[int, tuple, tuple, float] | None = None  # where the old track was left
+        # where the old track was left: (t_ns, position, velocity, sigma_m, the least velocity change a kick makes)
+        self._kick_from: tuple[int, tuple, tuple, float, float] | None = None
         self._held_sigma_m = 0.0  # the error of the point the gate holds
         self._before_reset: BallTrack | None = None  # the old track, kept for revert_points points
         self._revert_left = 0
@@ -529,16 +535,21 @@ class BallTrack:
             self._model.add(*p)
             self._window.append(p)
 
-    def _leave_point(self) -> tuple[int, tuple, tuple, float] | None:
-        """(t_ns, position, velocity, sigma_m) of the old track at its newest point, if on."""
-        if self.cfg.kick_origin_m is None or self._last is None:
+    def _leave_point(self) -> tuple[int, tuple, tuple, float, float] | None:
+        """(t_ns, position, velocity, sigma_m, least kick) of the old track at its newest point,
+        if on: the least kick is the velocity change that tells a kick from this track's own
+        velocity error (``kick_origin_min_speed_mps``, ``kick_origin_speed_sigmas``)."""
+        cfg = self.cfg
+        if cfg.kick_origin_m is None or self._last is None:
             return None
         t_ns = self._last[0]
         unc = self.uncertainty(t_ns)
         sigma = max(MIN_SIGMA_M, math.sqrt(max(unc.var_m2[0], unc.var_m2[1]))) if unc else MIN_SIGMA_M
-        moving = self._model.is_moving(self.cfg.min_std_m)
+        sigma_v = math.sqrt(unc.var_v_m2ps2[0] + unc.var_v_m2ps2[1]) if unc else 0.0
+        moving = self._model.is_moving(cfg.min_std_m)
         v = self._model.velocity() if moving else (0.0, 0.0, 0.0)
-        return t_ns, self._model.position_at(self._t(t_ns)), v, sigma
+        least = max(cfg.kick_origin_min_speed_mps, cfg.kick_origin_speed_sigmas * sigma_v)
+        return t_ns, self._model.position_at(self._t(t_ns)), v, sigma, least
 
     def _place_kick_origin(self) -> None:
         """Put where the ball left its old track first in the new one, once it can be timed.
@@ -554,7 +565,7 @@ class BallTrack:
         pts = list(self._window)
         if len(pts) < 2 or pts[-1][0] - pts[0][0] < self.cfg.kick_origin_min_span_s:
             return
-        t_old_ns, pa, va, sigma0 = self._kick_from
+        t_old_ns, pa, va, sigma0, least = self._kick_from
         self._kick_from = None
         n = len(pts)
         tm = sum(p[0] for p in pts) / n
@@ -566,27 +577,27 @@ class BallTrack:
         w = [va[k] - v[k] for k in range(3)]
         c = [pa[k] - va[k] * t_old - pm[k] + v[k] * tm for k in range(3)]
         w2 = sum(x * x for x in w)
-        if w2 < self.cfg.kick_origin_min_speed_mps ** 2:
+        if w2 < least ** 2:
             return
         tk = -sum(c[k] * w[k] for k in range(3)) / w2
         if t_old - (t_first - t_old) <= tk <= t_first and math.sqrt(
                 sum((c[k] + w[k] * max(tk, t_old)) ** 2 for k in range(3))) <= self.cfg.kick_origin_m:
             tk = max(tk, t_old)
         else:
-            tk = self._kick_time_from_path(pts, t_old, pa, va)
+            tk = self._kick_time_from_path(pts, t_old, pa, va, least)
             if tk is None:
                 return
         p0 = [pa[k] + va[k] * (tk - t_old) for k in range(3)]
         p0[2] = max(p0[2], self.ball_radius_m)
         self._refit([(tk, *p0, sigma0)] + pts)
 
-    def _kick_time_from_path(self, pts, t_old: float, pa, va) -> float | None:
+    def _kick_time_from_path(self, pts, t_old: float, pa, va, least: float) -> float | None:
         """When the new points' own line times nothing, and the old track was seen at most
         ``kick_origin_max_gap_s`` before them: the time in [t_old, their first] whose
         straight path from the old track there (the velocity fitted to the points, weighted by
         their errors) passes each point within ``kick_origin_sigmas`` of its error, the best
         such time on a grid of the interval; None if there is none, or the path's velocity is
-        too little different from the old track's or faster than a ball goes."""
+        too little different from the old track's (less than ``least``) or faster than a ball goes."""
         cfg = self.cfg
         t_first, best = pts[0][0], None
         if cfg.kick_origin_sigmas is None or t_first - t_old > cfg.kick_origin_max_gap_s:
@@ -602,7 +613,7 @@ class BallTrack:
         if best is None:
             return None
         _, tk, v = best
-        if sum((v[k] - va[k]) ** 2 for k in range(3)) < cfg.kick_origin_min_speed_mps ** 2:
+        if sum((v[k] - va[k]) ** 2 for k in range(3)) < least ** 2:
             return None
         if cfg.max_speed_mps is not None and math.hypot(*v) > cfg.max_speed_mps:
             return None

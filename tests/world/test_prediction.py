@@ -284,6 +284,27 @@ def test_a_ball_placed_anew_after_a_gap_is_not_a_slow_kick_from_where_it_lay():
     assert placed(TrackConfig(kick_origin_max_gap_s=10.0)).is_moving()  # what the gap guards against
 
 
+def test_a_young_track_bent_by_one_far_stereo_fix_is_no_kick_to_anchor():
+    """A ball lying at (-1.62, -0.92), just placed: fisheye fixes (3.5 cm) every 40 ms, and a
+    stereo fix 20 cm too far (its error 12 cm; taken while the head turned) as the third point.
+    That three-point track "moves" at 3 m/s with a velocity error as large; the next stereo fix,
+    on the ball, restarts it. Its velocity is no kick's start (less than two of its own errors
+    off the new points'): no anchor, and the ball lies still. Anchored on it (the rule off), the
+    ball ran at the goal at 2 m/s, and the keeper took it for a shot (seed 3's staging 234)."""
+    def played(cfg):
+        track = BallTrack(cfg, R)
+        for t, x, sigma in ((0.02, -1.62, 0.035), (0.06, -1.62, 0.035), (0.08, -1.42, 0.12),
+                            (0.10, -1.62, 0.035), (0.12, -1.62, 0.11), (0.14, -1.62, 0.035)):
+            track.add(T0_NS + round(t * NS), x, -0.92, R, sigma_m=sigma)
+        return track
+    track = played(TrackConfig())
+    assert track.resets == 1 and math.hypot(*track.velocity()[:2]) < 0.3
+    bent = played(TrackConfig(kick_origin_speed_sigmas=0.0))
+    assert bent.resets == 1 and bent.velocity()[0] < -1.5  # what the rule guards against
+    with pytest.raises(ValueError, match="kick_origin_speed_sigmas"):
+        TrackConfig(kick_origin_speed_sigmas=-1.0)
+
+
 @pytest.mark.parametrize("model", MODELS)
 def test_a_deflection_starts_where_the_ball_left_its_old_track(model):
     """A ball rolling along -x turned along +y: the point where it turned starts the new track,
