@@ -13,6 +13,7 @@ import multiprocessing as mp
 import os
 import queue
 import resource
+import signal
 import tempfile
 import time
 import traceback
@@ -22,6 +23,7 @@ from typing import Callable
 
 from kerberos import config as config_mod
 from kerberos.sim.suite import build_suite, play_order, stratified
+from kerberos.stack.signals import STOP_SIGNALS
 
 STACK_KEEPERS = ("seed", "project")
 # the oracle also plays the suite holding still this long after each shot: what a keeper that
@@ -106,6 +108,12 @@ def _worker(keeper: str, seed: int, shots, on_target: dict, robot: str, vision: 
         run_command(play)
     except BaseException:  # noqa: BLE001 - the parent reports it
         out.put(("error", keeper, traceback.format_exc()))
+    finally:
+        # what it had to say is said: a stop from here on (the parent's, once it has every
+        # result) ends the process at once and quietly, not by a KeyboardInterrupt raised from
+        # the early handler run_command has put back, which multiprocessing prints
+        for sig in STOP_SIGNALS:
+            signal.signal(sig, signal.SIG_DFL)
 
 
 def _line_fits(summary: dict) -> dict:
@@ -217,7 +225,9 @@ def _run(seed: int, n_shots: int | None, progress: Callable[[str, int, int], Non
                     if k not in results:
                         errors[k] = f"worker exited with code {p.exitcode}"
     finally:
-        _stop(procs.values(), [f"kerberos-bench_saves_{k}_{tag}-" for k in procs])
+        # workers that have reported end by themselves; the rest (a stop, an error) are stopped
+        done = all(k in results for k in procs)
+        _stop(procs.values(), [f"kerberos-bench_saves_{k}_{tag}-" for k in procs], STOP_GRACE_S if done else 0.0)
     if errors:
         raise RuntimeError("; ".join(f"{k}: {v.strip().splitlines()[-1]}" for k, v in errors.items()))
     usage = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -228,8 +238,13 @@ def _run(seed: int, n_shots: int | None, progress: Callable[[str, int, int], Non
             "cpu_s_children": round(usage.ru_utime + usage.ru_stime, 1), "cores": os.cpu_count()}
 
 
-def _stop(procs, ring_prefixes) -> None:
-    """Stop the workers (SIGTERM: their cleanup runs), then remove any rings they left."""
+def _stop(procs, ring_prefixes, settle_s: float = 0.0) -> None:
+    """Stop the workers (SIGTERM: their cleanup runs), then remove any rings they left.
+    ``settle_s``: first wait this long for them to end by themselves (they have reported)."""
+    deadline = time.monotonic() + settle_s
+    for p in procs:
+        if p.pid is not None:
+            p.join(max(0.0, deadline - time.monotonic()))
     for p in procs:
         if p.is_alive():
             p.terminate()

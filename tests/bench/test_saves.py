@@ -74,3 +74,21 @@ def test_the_oracle_alone_repeats_itself():
     row = s["oracle_deflection_blind"]["deflected"]
     assert row["on_target"] == len(blind["blind_of"]) and row["oracle_deflection_blind"] == len(blind["blind_saves"])
     assert row["oracle_deflection_blind"] <= row["oracle"]
+
+
+def test_workers_that_have_reported_end_by_themselves_and_the_others_are_stopped():
+    """A worker that has sent its results may still be closing its match: it is let end by itself
+    (interrupted there it printed a KeyboardInterrupt's traceback once, at the end of a whole
+    suite); one that has not (a stop, an error) is stopped at once."""
+    import multiprocessing as mp
+    import signal
+    import time
+
+    ctx = mp.get_context("spawn")
+    closing, busy = ctx.Process(target=time.sleep, args=(0.5,)), ctx.Process(target=time.sleep, args=(30.0,))
+    closing.start()
+    busy.start()
+    saves._stop([closing], [], settle_s=saves.STOP_GRACE_S)
+    saves._stop([busy], [])
+    assert closing.exitcode == 0  # it ended by itself
+    assert busy.exitcode == -signal.SIGTERM  # stopped, not waited for (nor killed after the grace)
