@@ -70,6 +70,7 @@ def test_ctrl_c_stops_a_command_quietly(tmp_path, argv):
     err = p.stderr.read()
     assert code == 0 and took <= STOP_BOUND_S, (code, took, err[-2000:])
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert "never awaited" not in err, err  # a lockstep wait cut short leaves no coroutine behind
     assert shm_entries(robot) == []
 
 

@@ -217,12 +217,16 @@ class MatchPlay:
             waits.append(("kick command", kicker.wait_rx(MsgType.FIRE, counts["kicker"], timeout)))
         waits.append(("odometry and pan state", traffic.until(
             lambda: all(traffic.states_seen[k] > states_before[k] for k in states_before), timeout)))
-        for what, wait in waits:
-            if not await wait:
-                self.result.lockstep_timeouts += 1
-                log.warning("lockstep: no %s for the %s frame at t=%d within %.1f s", what, answer[0], t, timeout)
-            elif what == "wheel command":
-                self.result.latencies_ms.append((wheel.last_rx_wall_ns - wall_ns) / 1e6)
+        try:
+            for what, wait in waits:
+                if not await wait:
+                    self.result.lockstep_timeouts += 1
+                    log.warning("lockstep: no %s for the %s frame at t=%d within %.1f s", what, answer[0], t, timeout)
+                elif what == "wheel command":
+                    self.result.latencies_ms.append((wheel.last_rx_wall_ns - wall_ns) / 1e6)
+        finally:  # a stop while one waits: the waits after it never run (no "never awaited" warning at exit)
+            for _, wait in waits:
+                wait.close()
         # the decisions of frames that were answered late are of no more use
         traffic.decisions = {k: v for k, v in traffic.decisions.items() if k[1] >= answer[1]}
 
