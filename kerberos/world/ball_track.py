@@ -26,10 +26,9 @@ from kerberos.world.ballistics import BallisticsConfig
 from kerberos.world.gate import ACCEPT, HOLD, RESET, ResidualGate
 from kerberos.world.kalman import KalmanConfig, KalmanModel
 from kerberos.world.parabolic3d import Parabolic3DModel
-from kerberos.world.track import SlidingLinearModel, SlidingParabolicModel
+from kerberos.world.track import MIN_SIGMA_M, SlidingLinearModel, SlidingParabolicModel
 
 MODELS = ("linear", "parabolic", "parabolic3d", "kalman")
-MIN_SIGMA_M = 0.005  # a point's error is taken at least this (a calibrated locator's floor)
 KICK_TIME_STEPS = 20  # the grid a kick's time is sought on between the old track and the new
 UNKNOWN_VAR_MPS2 = 25.0  # velocity variance of a track too young to fit (5 m/s sigma)
 
@@ -76,6 +75,11 @@ class TrackConfig:
     # (docs/decisions.md), which it predicts across bounces (lob height 0.5 s before: 2.7 cm
     # p50 against "parabolic"'s 12 cm, docs/world-model.md)
     model: str = "parabolic3d"
+    # "parabolic3d" fits each point with its inverse variance (sigma_m), as ``uncertainty``
+    # assumes: a 12 cm stereo fix bends a young track a tenth as much as a 3.5 cm fisheye fix.
+    # Off: the suites moved within their spread, and a keeper put down 45 cm off its spot found
+    # itself at 3.4 s instead of 1.5 s in the match test (docs/decisions.md, 2026-12-24, evening)
+    weighted_fit: bool = False
     reset_residual_m: float = 0.5  # a point this far off the prediction is a kick: reset
     # two points in a row this far off, to the same side, are a rebound (the sliding fit bends
     # towards a softer one and never leaves reset_residual_m); one alone is an outlier, dropped
@@ -258,7 +262,7 @@ def make_model(cfg: TrackConfig, ball_radius_m: float) -> TrackModel:
         return SeedModel(cfg, ball_radius_m, air=cfg.model == "parabolic")
     if cfg.model == "parabolic3d":
         return Parabolic3DModel(cfg.n_points, ball_radius_m, cfg.ballistics, cfg.fit_gravity,
-                                cfg.airborne_margin_m, cfg.min_points)
+                                cfg.airborne_margin_m, cfg.min_points, cfg.weighted_fit)
     return KalmanModel(cfg.n_points, ball_radius_m, cfg.kalman, cfg.ballistics, cfg.airborne_margin_m,
                        cfg.min_points)
 

@@ -5,7 +5,7 @@ The seed cites Kimura's recursive least squares parabolic fit (5.2.1) and built 
 
 - in the air, x and y are lines and z a parabola with gravity fixed (or fitted), over the
   points since the last bounce, at most ``n_points`` (``SlidingParabolicModel``: running
-  sums, constant work per point);
+  sums, constant work per point); ``weighted``: each point by its inverse variance (``sigma_m``);
 - a bounce is found in the measurements: a point after the fit's landing that lies nearer
   the bounced prediction than the parabola continued below the floor starts a new window,
   so the fit never averages across the bounce. Until the new window holds ``min_points``
@@ -23,7 +23,7 @@ from __future__ import annotations
 from collections import deque
 
 from kerberos.world import ballistics as bl
-from kerberos.world.track import SlidingParabolicModel
+from kerberos.world.track import MIN_SIGMA_M, SlidingParabolicModel
 
 
 class Parabolic3DModel:
@@ -33,8 +33,9 @@ class Parabolic3DModel:
 
     def __init__(self, n_points: int = 10, ball_radius_m: float = 0.11,
                  cfg: bl.BallisticsConfig = bl.BallisticsConfig(), fit_gravity: bool = False,
-                 airborne_margin_m: float = 0.10, min_points: int = 3) -> None:
+                 airborne_margin_m: float = 0.10, min_points: int = 3, weighted: bool = False) -> None:
         self.n_points, self.r, self.cfg, self.min_points = n_points, ball_radius_m, cfg, min_points
+        self.weighted = weighted
         self.airborne_z_m = ball_radius_m + airborne_margin_m
         self._fit = SlidingParabolicModel(n_points, fit_gravity, cfg.g_mps2)
         self.bounces = 0  # bounces found in the measurements since construction
@@ -77,7 +78,9 @@ class Parabolic3DModel:
             self._n_high = 0
             self._prior = bl.bounce(landed, self.cfg)
             self.bounces += 1
-        self._fit.add(t_s, x, y, z)
+        # its inverse variance relative to the floor's (no point weighs more); no error given: 1
+        w = (MIN_SIGMA_M / max(sigma_m, MIN_SIGMA_M)) ** 2 if self.weighted and sigma_m > 0.0 else 1.0
+        self._fit.add(t_s, x, y, z, w)
         high = z > self.airborne_z_m
         self._high.append(high)
         self._n_high += high

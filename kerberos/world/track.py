@@ -17,22 +17,29 @@ from collections import deque
 # drift over a long track (the binomial shift of sum t^4 fastest: ~1e-7 relative after
 # 20000 slides); rebuilding them from the queue this often keeps them within ~1e-12.
 _REBUILD_EVERY = 100
+MIN_SIGMA_M = 0.005  # a point's error is taken at least this (a calibrated locator's floor)
 
 
-def _line_fit(n: float, s_t: float, s_tt: float, s_c: float, s_ct: float) -> tuple[float, float]:
-    """Seed eqs. (21)-(22): (v, p) of the best line c = p + v*t from the running sums."""
+def _line_fit(n: float, s_t: float, s_tt: float, s_c: float, s_ct: float,
+              count: int | None = None) -> tuple[float, float]:
+    """Seed eqs. (21)-(22): (v, p) of the best line c = p + v*t from the running sums.
+
+    Weighted sums give the weighted fit: ``n`` is then the sum of the weights and ``count``
+    the number of points."""
     den = n * s_tt - s_t * s_t
-    if n < 2 or den <= 1e-12 * n * s_tt:  # all points at one time: no speed
+    if (n if count is None else count) < 2 or den <= 1e-12 * n * s_tt:  # all points at one time: no speed
         return 0.0, (s_c / n if n else 0.0)
     v = (n * s_ct - s_c * s_t) / den
     return v, (s_c - v * s_t) / n
 
 
-def spread_m(n: int, sums: tuple[float, ...], squares: tuple[float, ...]) -> float:
-    """Standard deviation of the points by the square mean / mean square method (5.2.3), m."""
+def spread_m(n: int, sums: tuple[float, ...], squares: tuple[float, ...], total_weight: float | None = None) -> float:
+    """Standard deviation of the points by the square mean / mean square method (5.2.3), m;
+    of weighted sums when ``total_weight`` is given."""
     if n < 2:
         return 0.0
-    var = sum(max(s2 / n - (s / n) ** 2, 0.0) for s, s2 in zip(sums, squares))
+    w = n if total_weight is None else total_weight
+    var = sum(max(s2 / w - (s / w) ** 2, 0.0) for s, s2 in zip(sums, squares))
     return math.sqrt(var)
 
 
@@ -156,7 +163,7 @@ class SlidingParabolicModel:
         self.clear()
 
     def clear(self) -> None:
-        self._points: deque[tuple[float, float, float, float]] = deque()  # (t_s, x, y, z)
+        self._points: deque[tuple[float, float, float, float, float]] = deque()  # (t_s, x, y, z, w)
         self._t0 = 0.0
         self._p = [0.0] * 5  # sum t^k, k = 0..4
         self._mx, self._my, self._mz = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0, 0.0]  # sum c*t^k
@@ -171,15 +178,15 @@ class SlidingParabolicModel:
     def t_first_s(self) -> float:
         return self._t0
 
-    def add(self, t_s: float, x: float, y: float, z: float) -> None:
+    def add(self, t_s: float, x: float, y: float, z: float, weight: float = 1.0) -> None:
         """Add one point and refit; times must not decrease. Drops the oldest beyond ``n_points``."""
         pts = self._points
         if not pts:
             self._t0 = t_s
         elif t_s < pts[-1][0]:
             raise ValueError(f"time went backwards: {t_s} < {pts[-1][0]}")
-        self._accumulate(t_s - self._t0, x, y, z, 1.0)
-        pts.append((t_s, x, y, z))
+        self._accumulate(t_s - self._t0, x, y, z, weight)
+        pts.append((t_s, x, y, z, weight))
         if len(pts) > self.n_points:
             self._remove_first()
         self._fit()
@@ -206,8 +213,8 @@ class SlidingParabolicModel:
         sq[2] += w * z * z
 
     def _remove_first(self) -> None:
-        _, x1, y1, z1 = self._points.popleft()
-        self._accumulate(0.0, x1, y1, z1, -1.0)
+        _, x1, y1, z1, w1 = self._points.popleft()
+        self._accumulate(0.0, x1, y1, z1, -w1)
         d = self._t0 - self._points[0][0]  # -dt: sum (t - dt)^k by the binomial theorem
         d2 = d * d
         p0, p1, p2, p3, p4 = self._p
@@ -225,20 +232,21 @@ class SlidingParabolicModel:
             pts, self._points = self._points, deque()
             self._p, self._sq = [0.0] * 5, [0.0, 0.0, 0.0]
             self._mx, self._my, self._mz = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0, 0.0]
-            for t_s, x, y, z in pts:
-                self._accumulate(t_s - self._t0, x, y, z, 1.0)
+            for t_s, x, y, z, w in pts:
+                self._accumulate(t_s - self._t0, x, y, z, w)
             self._points = pts
 
     def _fit(self) -> None:
         p0, p1, p2, p3, p4 = self._p
-        vx, px = _line_fit(p0, p1, p2, *self._mx)
-        vy, py = _line_fit(p0, p1, p2, *self._my)
-        cz = self._fit_z(p0, p1, p2, p3, p4)
+        n = len(self._points)
+        vx, px = _line_fit(p0, p1, p2, *self._mx, count=n)
+        vy, py = _line_fit(p0, p1, p2, *self._my, count=n)
+        cz = self._fit_z(p0, p1, p2, p3, p4, n)
         self._coef = ((px, vx, 0.0), (py, vy, 0.0), cz)
 
-    def _fit_z(self, p0: float, p1: float, p2: float, p3: float, p4: float) -> tuple[float, ...]:
+    def _fit_z(self, p0: float, p1: float, p2: float, p3: float, p4: float, n: int) -> tuple[float, ...]:
         m0, m1, m2 = self._mz
-        if self.fit_gravity and p0 >= 3:
+        if self.fit_gravity and n >= 3:
             # Cramer's rule on the normal equations [[p0 p1 p2] [p1 p2 p3] [p2 p3 p4]] c = m
             c00, c01, c02 = p2 * p4 - p3 * p3, p2 * p3 - p1 * p4, p1 * p3 - p2 * p2
             det = p0 * c00 + p1 * c01 + p2 * c02
@@ -247,7 +255,7 @@ class SlidingParabolicModel:
                 return ((c00 * m0 + c01 * m1 + c02 * m2) / det, (c01 * m0 + c11 * m1 + c12 * m2) / det,
                         (c02 * m0 + c12 * m1 + c22 * m2) / det)
         a = -0.5 * self.g_mps2  # fixed gravity: the line through z - a*t^2
-        v, p = _line_fit(p0, p1, p2, m0 - a * p2, m1 - a * p3)
+        v, p = _line_fit(p0, p1, p2, m0 - a * p2, m1 - a * p3, count=n)
         return p, v, a
 
     def position_at(self, t_s: float) -> tuple[float, float, float]:
@@ -283,7 +291,7 @@ class SlidingParabolicModel:
         return self._t0 + max(roots)
 
     def std_m(self) -> float:
-        return spread_m(len(self._points), (self._mx[0], self._my[0], self._mz[0]), tuple(self._sq))
+        return spread_m(len(self._points), (self._mx[0], self._my[0], self._mz[0]), tuple(self._sq), self._p[0])
 
     def is_moving(self, min_std_m: float) -> bool:
         return self.std_m() >= min_std_m

@@ -289,8 +289,10 @@ def test_a_young_track_bent_by_one_far_stereo_fix_is_no_kick_to_anchor():
     stereo fix 20 cm too far (its error 12 cm; taken while the head turned) as the third point.
     That three-point track "moves" at 3 m/s with a velocity error as large; the next stereo fix,
     on the ball, restarts it. Its velocity is no kick's start (less than two of its own errors
-    off the new points'): no anchor, and the ball lies still. Anchored on it (the rule off), the
-    ball ran at the goal at 2 m/s, and the keeper took it for a shot (seed 3's staging 234)."""
+    off the new points'): no anchor, and the ball lies still. Anchored on it (the rule off, and
+    the fit unweighted as it was then), the ball ran at the goal at 2 m/s, and the keeper took it
+    for a shot (seed 3's staging 234). The weighted fit (``weighted_fit``, off by default) does
+    not even restart: the far fix weighs a tenth of a fisheye one, and the young track never runs."""
     def played(cfg):
         track = BallTrack(cfg, R)
         for t, x, sigma in ((0.02, -1.62, 0.035), (0.06, -1.62, 0.035), (0.08, -1.42, 0.12),
@@ -301,6 +303,9 @@ def test_a_young_track_bent_by_one_far_stereo_fix_is_no_kick_to_anchor():
     assert track.resets == 1 and math.hypot(*track.velocity()[:2]) < 0.3
     bent = played(TrackConfig(kick_origin_speed_sigmas=0.0))
     assert bent.resets == 1 and bent.velocity()[0] < -1.5  # what the rule guards against
+    for cfg in (TrackConfig(weighted_fit=True), TrackConfig(kick_origin_speed_sigmas=0.0, weighted_fit=True)):
+        weighted = played(cfg)
+        assert weighted.resets == 0 and math.hypot(*weighted.velocity()[:2]) < 0.3
     with pytest.raises(ValueError, match="kick_origin_speed_sigmas"):
         TrackConfig(kick_origin_speed_sigmas=-1.0)
 

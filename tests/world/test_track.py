@@ -102,6 +102,48 @@ def test_parabolic_model_matches_polyfit_after_slides():
     assert model.velocity()[2] == pytest.approx(v + 2.0 * a * tw[-1], rel=1e-9)
 
 
+def test_weighted_parabolic_model_matches_weighted_polyfit_after_slides():
+    """Each point weighs its own inverse variance: the sliding sums give numpy's weighted fit
+    (polyfit's w is the square root of the weight), across slides and rebuilds."""
+    rng = np.random.default_rng(3)
+    n = 250
+    t = 10.0 + np.cumsum(rng.uniform(0.02, 0.04, n))
+    x, y = 2.0 - 3.0 * (t - 10.0), 0.4 * (t - 10.0)
+    z = 1.0 + 2.0 * np.sin(t)
+    sigma = rng.choice((0.01, 0.035, 0.12), n)  # fisheye- and stereo-like errors
+    x, y, z = (c + rng.normal(0.0, 1.0, n) * sigma for c in (x, y, z))
+    w = (0.01 / sigma) ** 2
+    for fit_gravity in (True, False):
+        model = SlidingParabolicModel(10, fit_gravity=fit_gravity)
+        for i in range(n):
+            model.add(t[i], x[i], y[i], z[i], w[i])
+        tw, ww = t[-10:] - t[-10], np.sqrt(w[-10:])
+        vx, px = np.polyfit(tw, x[-10:], 1, w=ww)
+        if fit_gravity:
+            a, vz, pz = np.polyfit(tw, z[-10:], 2, w=ww)
+        else:
+            a = -0.5 * 9.81
+            vz, pz = np.polyfit(tw, z[-10:] - a * tw ** 2, 1, w=ww)
+        tq = tw[-1]
+        got = model.position_at(t[-1])
+        assert got[0] == pytest.approx(px + vx * tq, rel=1e-9)
+        assert got[2] == pytest.approx(pz + vz * tq + a * tq * tq, rel=1e-9)
+        assert model.velocity()[2] == pytest.approx(vz + 2.0 * a * tq, rel=1e-9)
+
+
+def test_a_point_that_claims_a_large_error_bends_a_weighted_fit_little():
+    """Three fisheye-like points (3.5 cm) of a still ball and one stereo-like point 20 cm off
+    with 12 cm of error: unweighted, the line through them runs at 0.86 m/s; weighted, at
+    0.10 m/s (the stray point weighs 0.085 of a good one)."""
+    pts = ((0.02, 0.0, 0.035), (0.06, 0.0, 0.035), (0.08, 0.2, 0.12), (0.10, 0.0, 0.035))
+    plain, weighted = SlidingParabolicModel(10), SlidingParabolicModel(10)
+    for t, x, sigma in pts:
+        plain.add(t, x, 0.0, 0.11)
+        weighted.add(t, x, 0.0, 0.11, (0.035 / sigma) ** 2)
+    assert plain.velocity()[0] == pytest.approx(6 / 7)
+    assert 0.0 < weighted.velocity()[0] < 0.15 * plain.velocity()[0]
+
+
 def test_parabolic_fit_recovers_g_and_the_landing_point_of_a_lob():
     rng = np.random.default_rng(4)
     model = SlidingParabolicModel(10, fit_gravity=True)
