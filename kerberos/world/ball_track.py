@@ -75,7 +75,7 @@ class TrackConfig:
     # (docs/decisions.md), which it predicts across bounces (lob height 0.5 s before: 2.7 cm
     # p50 against "parabolic"'s 12 cm, docs/world-model.md)
     model: str = "parabolic3d"
-    # "parabolic3d" fits each point with its inverse variance (sigma_m), as ``uncertainty``
+    # on, "parabolic3d" fits each point with its inverse variance (sigma_m), as ``uncertainty``
     # assumes: a 12 cm stereo fix bends a young track a tenth as much as a 3.5 cm fisheye fix.
     # Off: the suites moved within their spread, and a keeper put down 45 cm off its spot found
     # itself at 3.4 s instead of 1.5 s in the match test (docs/decisions.md, 2026-12-24, evening)
