@@ -198,6 +198,9 @@ def main() -> int:
                     help="join: seconds of clean link between trials (longer than the 3 s lease: the last coach is gone)")
     ap.add_argument("--separate", type=int, default=0,
                     help="join: start this many coach processes at once per trial and count the first to hear")
+    ap.add_argument("--coach-endpoint", default="tcp/{ip}:7447",
+                    help="the endpoint the coach connects to ({ip}: the robot's address), e.g. udp/{ip}:7447 with "
+                         "--coach '{\"udp_companions\": false}' for a coach on the UDP side alone")
     ap.add_argument("--logs", help="join: write the coach's log of each trial over 3 s, or with a view over 0.5 s old, into this directory")
     args = ap.parse_args()
     from tests.support.netns import TwoHosts, unavailable
@@ -208,15 +211,16 @@ def main() -> int:
         return 2
     with TwoHosts() as h:
         ep = f"tcp/{h.robot_ip}:7447"
+        coach_ep = args.coach_endpoint.format(ip=h.robot_ip)
         robot_log = tempfile.TemporaryFile("w+")  # not a pipe: nobody reads it while the trials run
         robot = subprocess.Popen(h.argv(h.robot, _env(["-c", ROBOT, ep, args.robot])), stdout=subprocess.PIPE,
                                  stderr=robot_log, text=True)
         try:
             robot.stdout.readline()
             if args.what == "join":
-                join(h, ep, args)
+                join(h, coach_ep, args)
                 return 0
-            rc, window = stay(h, ep, args)
+            rc, window = stay(h, coach_ep, args)
         finally:
             robot.terminate()
             robot.communicate()

@@ -49,15 +49,18 @@ def check_endpoint(ep: str) -> None:
                          f"{', '.join(LINK_PROTOCOLS)} (e.g. tcp/127.0.0.1:7447)")
 
 
-def with_udp_companions(endpoints: tuple[str, ...], tag: bool) -> list[str]:
-    """Each plain ``tcp/ADDR`` also as ``udp/ADDR``; with ``tag``, marked reliable and best effort."""
+def with_udp_companions(endpoints: tuple[str, ...], tag: bool, udp_only: bool = False) -> list[str]:
+    """Each plain ``tcp/ADDR`` also as ``udp/ADDR``; with ``tag``, marked reliable and best effort;
+    with ``udp_only``, as ``udp/ADDR`` alone."""
     out = []
     for ep in endpoints:
         proto, _, address = ep.partition("/")
         if proto != "tcp" or "?" in address or "#" in address:
             out.append(ep)
-            continue
-        out += [f"tcp/{address}?rel=1", f"udp/{address}?rel=0"] if tag else [ep, f"udp/{address}"]
+        elif udp_only:
+            out.append(f"udp/{address}")
+        else:
+            out += [f"tcp/{address}?rel=1", f"udp/{address}?rel=0"] if tag else [ep, f"udp/{address}"]
     return out
 
 
@@ -77,6 +80,7 @@ class BusConfig:
     acl: bool = False  # install the access rules of kerberos.io.acl (with users_file)
     open: bool = False  # serve without authentication (for generic zenoh tools): anyone may command
     udp_companions: bool = True  # every TCP endpoint gets a UDP side for best-effort traffic
+    connect_udp_only: bool = False  # connect to each TCP endpoint's UDP side alone (with udp_companions)
     start_over_if_unheard: bool = False  # redeclare, then start over, a session opened over UDP that hears nothing (kerberos.io.bus)
     # A side that may start over (the coach) opens this many sessions at once and keeps the first
     # to hear a peer (kerberos.io.bus): under 30 % loss one session's first view came after 5 s
@@ -108,6 +112,8 @@ class BusConfig:
             check_endpoint(ep)
         if not 1 <= self.join_race <= 4:
             raise ValueError(f"bus.join_race must be 1 to 4 sessions, got {self.join_race}")
+        if self.connect_udp_only and not self.udp_companions:
+            raise ValueError("bus.connect_udp_only needs bus.udp_companions: the UDP side is the TCP endpoint's companion")
         if self.keep_alives_per_lease < 1:
             raise ValueError(f"bus.keep_alives_per_lease must be at least 1, got {self.keep_alives_per_lease}")
         if self.acl and not self.users_file:
@@ -149,7 +155,8 @@ class BusConfig:
         put("transport/shared_memory/enabled", False)  # frames travel in our rings; zenoh's would leave files
         put("scouting/multicast/enabled", self.multicast_scouting)
         put("listen/endpoints", with_udp_companions(self.listen, False) if self.udp_companions else list(self.listen))
-        put("connect/endpoints", with_udp_companions(self.connect, True) if self.udp_companions else list(self.connect))
+        put("connect/endpoints", with_udp_companions(self.connect, True, self.connect_udp_only)
+                                 if self.udp_companions else list(self.connect))
         put("connect/retry", {"period_init_ms": self.connect_retry_ms, "period_max_ms": self.connect_retry_max_ms,
                               "period_increase_factor": 2})
         put("transport/unicast/open_timeout", self.open_timeout_ms)

@@ -2,6 +2,7 @@
 
 import asyncio
 import dataclasses
+import json
 import threading
 
 import msgpack
@@ -234,6 +235,21 @@ async def test_publishing_the_wrong_type_is_our_bug():
 def test_endpoint_syntax_is_checked():
     with pytest.raises(ValueError, match="endpoint"):
         BusConfig(listen=("127.0.0.1:7447",))
+
+
+def test_a_coach_may_connect_to_the_udp_sides_alone():
+    """Every plain TCP endpoint gets its UDP companion; ``connect_udp_only`` keeps the UDP side
+    alone on the connecting side (a listener still listens on both)."""
+    cfg = BusConfig(listen=("tcp/10.0.0.1:7447",), connect=("tcp/10.0.0.2:7447", "udp/10.0.0.3:7447"))
+    z = cfg.zenoh_config()
+    assert json.loads(z.get_json("listen/endpoints")) == ["tcp/10.0.0.1:7447", "udp/10.0.0.1:7447"]
+    assert json.loads(z.get_json("connect/endpoints")) == ["tcp/10.0.0.2:7447?rel=1", "udp/10.0.0.2:7447?rel=0",
+                                                           "udp/10.0.0.3:7447"]
+    z = dataclasses.replace(cfg, connect_udp_only=True).zenoh_config()
+    assert json.loads(z.get_json("listen/endpoints")) == ["tcp/10.0.0.1:7447", "udp/10.0.0.1:7447"]
+    assert json.loads(z.get_json("connect/endpoints")) == ["udp/10.0.0.2:7447", "udp/10.0.0.3:7447"]
+    with pytest.raises(ValueError, match="bus.connect_udp_only"):
+        BusConfig(connect_udp_only=True, udp_companions=False)
 
 
 def test_links_send_keep_alives_often_enough_to_outlive_loss():
