@@ -85,8 +85,9 @@ class BusConfig:
     # A side that may start over (the coach) opens this many sessions at once and keeps the first
     # to hear a peer (kerberos.io.bus): under 30 % loss one session's first view came after 5 s
     # for 8 of 130 coaches (its handshakes losing packets again and again), the first of three's
-    # for none of 130 (docs/network.md).
-    join_race: int = 3
+    # for none of 130; on the UDP sides alone (connect_udp_only), three's for 1 of 50 and
+    # four's for none of 110 (docs/network.md).
+    join_race: int = 4
     max_links: int = 4
     # A peer silent this long is gone. Short, so a blackout of seconds (wavelan "often drops
     # down to zero", 2.3.3) ends both sides' sessions while it lasts and the link is made anew
