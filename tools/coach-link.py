@@ -2,7 +2,7 @@
 """The coach's link on the sessions alone, without a match (issue 5, docs/network.md).
 
 A robot's bus in one network namespace publishes RobotViews at 25 Hz on its coach topic; a
-coach's bus (the coach's own settings: ``start_over_if_unheard``, ``connect_udp_only``) in the other namespace hears
+coach's bus (the coach's own settings, ``start_over_if_unheard``) in the other namespace hears
 them while nftables drops ``--loss`` % of the packets into each. Two measurements:
 
 - ``join``: coaches started one after another during the loss, ``--trials`` of them; each
@@ -17,7 +17,7 @@ Needs root (namespaces, nftables); uses the fault tests' ``tests/support/netns.p
     sudo python tools/coach-link.py join --trials 120 --loss 30
     sudo python tools/coach-link.py join --trials 120 --coach '{"open_timeout_ms": 250}' --robot '{"open_timeout_ms": 250}'
     sudo python tools/coach-link.py join --trials 120 --coach '{"join_race": 1}'   # one session per coach
-    sudo python tools/coach-link.py join --trials 50 --after 5 --coach '{"connect_udp_only": false}'   # TCP and UDP
+    sudo python tools/coach-link.py join --trials 50 --after 5 --coach '{"connect_udp_only": true, "join_race": 4}'   # UDP sides alone
     sudo python tools/coach-link.py join --trials 70 --coach '{"join_race": 1}' --separate 3 --logs /tmp/slow
     sudo python tools/coach-link.py stay --seconds 60 --coach '{"keep_alives_per_lease": 4}' --robot '{"keep_alives_per_lease": 4}'
 """
@@ -66,9 +66,7 @@ from kerberos.io.bus import Bus, BusConfig, Inbox
 async def main():
     t0 = time.monotonic()
     logging.info("coach opens its session")
-    # as kerberos coach makes its bus (kerberos/stack/coach.py), but for what --coach sets
-    cfg = BusConfig(**{"robot": "coach", "connect": (sys.argv[1],), "start_over_if_unheard": True,
-                       "connect_udp_only": True, **json.loads(sys.argv[2])})
+    cfg = BusConfig(robot="coach", connect=(sys.argv[1],), start_over_if_unheard=True, **json.loads(sys.argv[2]))
     stay_s = float(sys.argv[3])  # 0: report the first view (join); else every view's age for this long
     after_s = float(sys.argv[4]) if len(sys.argv) > 4 else 0.0  # join: then the ages of this long's views
     async def watch_loop():  # a view can come late because this loop could not run: logged beside them

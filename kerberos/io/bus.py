@@ -29,10 +29,6 @@ send what we subscribed to, nor we what it did. Cures, measured in docs/network.
   sends nothing for a second subscriber on a key the session already has. Only then: a
   subscription redeclared loses what is published until the peer hears it again (seen: the
   first second of a coach's views on a busy machine, when every join redeclared).
-
-``kerberos coach`` connects to the UDP sides alone (``connect_udp_only``): its transports are
-all best effort, so the first of these cures is its only one, and a robot's declaration lost
-is mended by the coordinator's start over when zenoh knows no subscriber of its commands.
 """
 
 from __future__ import annotations

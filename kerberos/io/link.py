@@ -80,14 +80,16 @@ class BusConfig:
     acl: bool = False  # install the access rules of kerberos.io.acl (with users_file)
     open: bool = False  # serve without authentication (for generic zenoh tools): anyone may command
     udp_companions: bool = True  # every TCP endpoint gets a UDP side for best-effort traffic
-    connect_udp_only: bool = False  # connect to each TCP endpoint's UDP side alone (with udp_companions)
+    # Connect to each TCP endpoint's UDP side alone (with udp_companions). Tried for the coach
+    # and not kept: no view ever waited behind TCP, but the robot's declarations went best
+    # effort, and in a CI run a coach joining during loss was deaf for 14 s (docs/network.md).
+    connect_udp_only: bool = False
     start_over_if_unheard: bool = False  # redeclare, then start over, a session opened over UDP that hears nothing (kerberos.io.bus)
     # A side that may start over (the coach) opens this many sessions at once and keeps the first
     # to hear a peer (kerberos.io.bus): under 30 % loss one session's first view came after 5 s
     # for 8 of 130 coaches (its handshakes losing packets again and again), the first of three's
-    # for none of 130; on the UDP sides alone (connect_udp_only), three's for 1 of 50 and
-    # four's for none of 110 (docs/network.md).
-    join_race: int = 4
+    # for none of 130 (docs/network.md).
+    join_race: int = 3
     max_links: int = 4
     # A peer silent this long is gone. Short, so a blackout of seconds (wavelan "often drops
     # down to zero", 2.3.3) ends both sides' sessions while it lasts and the link is made anew

@@ -29,22 +29,14 @@ from kerberos.stack.ports import parse_address
 log = logging.getLogger(__name__)
 
 
-def coach_bus(cfg, robot: str | None = None, udp_only: bool = False):
-    """The coach's bus: as configured, or every local match (of ``robot``) with the local coach's credentials.
-
-    ``udp_only`` (the coach's own bus): each robot's or router's UDP side alone, no TCP link.
-    Under loss a TCP link of the coach's transport held the robot's views behind its
-    retransmissions (up to 2 s old in the first seconds of 1 coach in 10 joining during 30 %
-    loss); over UDP alone a lost view is just lost, and commands are retried until acknowledged
-    anyway (docs/network.md). ``kerberos watch`` keeps both sides: it goes by liveliness tokens,
-    which only a reliable link carries for sure."""
+def coach_bus(cfg, robot: str | None = None):
+    """The coach's bus: as configured, or every local match (of ``robot``) with the local coach's credentials."""
     bus = cfg.bus
     if not bus.user and not bus.open:
         local = credentials.runtime_dir() / credentials.USERS_FILE
         if local.exists():  # this user's own matches are authenticated with these
             bus = dataclasses.replace(bus, user="coach", password_file=str(local))
-    bus = dataclasses.replace(bus, start_over_if_unheard=True,  # a coach may start over; a robot never
-                              connect_udp_only=udp_only and bus.udp_companions)
+    bus = dataclasses.replace(bus, start_over_if_unheard=True)  # a coach may start over; a robot never
     if bus.connect or bus.listen:
         return dataclasses.replace(bus, mode="peer")  # peer: a link to every endpoint, both sides of each
     matches = [m for m in credentials.local_matches() if robot is None or m["robot"] == robot]
@@ -60,7 +52,7 @@ async def run_coach(cfg, json_path: Path | None = None) -> int:
     """Until a signal, or ``coach.duration_s``; then the headless report in ``json_path``."""
     if not cfg.coach.headless:
         parse_address(cfg.coach.http)  # a bad --http is named before anything else is tried
-    cfg = dataclasses.replace(cfg, bus=coach_bus(cfg, udp_only=True))
+    cfg = dataclasses.replace(cfg, bus=coach_bus(cfg))
     async with Bus(cfg.bus) as bus:
         stack = LocalStack(cfg, bus, MonotonicClock(), side="coach")
         task = asyncio.create_task(stack.run(), name="coach")

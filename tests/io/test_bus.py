@@ -237,7 +237,7 @@ def test_endpoint_syntax_is_checked():
         BusConfig(listen=("127.0.0.1:7447",))
 
 
-def test_a_coach_may_connect_to_the_udp_sides_alone():
+def test_a_session_may_connect_to_the_udp_sides_alone():
     """Every plain TCP endpoint gets its UDP companion; ``connect_udp_only`` keeps the UDP side
     alone on the connecting side (a listener still listens on both)."""
     cfg = BusConfig(listen=("tcp/10.0.0.1:7447",), connect=("tcp/10.0.0.2:7447", "udp/10.0.0.3:7447"))
