@@ -22,13 +22,15 @@ from pathlib import Path
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-from kerberos.stack.signals import install_early_handlers, run_command  # noqa: E402
+from kerberos.stack.signals import install_early_handlers, is_stop, run_command  # noqa: E402
 
 install_early_handlers()  # first: a SIGTERM during the imports below is a quiet stop too
 
 try:
     from kerberos.errors import UserError  # noqa: E402
-except KeyboardInterrupt:  # a stop while this module loads, before main() can catch it: quiet, exit 0
+except BaseException as exc:  # a stop while this module loads, before main() can catch it: quiet, exit 0
+    if not is_stop(exc):
+        raise
     raise SystemExit(0) from None
 
 
@@ -124,8 +126,10 @@ def main(argv: list[str] | None = None) -> int:
     except UserError as exc:
         print(f"kerberos: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        return 0
+    except BaseException as exc:  # a stop signal, bare or wrapped (signals.is_stop): quiet, exit 0
+        if is_stop(exc):
+            return 0
+        raise
 
 
 # the options that name a file (or, ``bench saves --png``, a folder) a command writes

@@ -99,6 +99,29 @@ def test_ctrl_c_while_the_command_loads_is_a_quiet_stop(entry):
     assert "Traceback" not in p.stderr and "KeyboardInterrupt" not in p.stderr, p.stderr
 
 
+# a Ctrl-C that lands while a message dataclass is being built: Python 3.11 wraps what a
+# descriptor's __set_name__ raises in a RuntimeError ("Error calling __set_name__"), as a CI run
+# met it in an actor process of `sim --processes` importing kerberos.world.messages
+_STOP_IN_SET_NAME = """
+import dataclasses, os, signal, time
+_set_name = dataclasses.Field.__set_name__
+def set_name(self, owner, name):
+    if owner.__module__ == "kerberos.world.messages" and owner.__name__ == "WorldState":
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.01)  # the handler runs here, inside __set_name__
+    return _set_name(self, owner, name)
+dataclasses.Field.__set_name__ = set_name
+"""
+
+
+def test_ctrl_c_while_an_actor_builds_its_messages_is_a_quiet_stop():
+    run = "import runpy; runpy.run_module('kerberos', run_name='__main__', alter_sys=True)"
+    p = subprocess.run([sys.executable, "-c", _STOP_IN_SET_NAME + run, "actor", "planner", "--parent-pid",
+                        str(os.getpid())], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0 and p.stdout == "", (p.returncode, p.stdout[-500:], p.stderr[-2000:])
+    assert "Traceback" not in p.stderr and "KeyboardInterrupt" not in p.stderr, p.stderr
+
+
 def _busy_port():
     s = socket.socket()
     s.bind(("127.0.0.1", 0))

@@ -28,6 +28,24 @@ def _early_stop(signum, frame) -> None:
     raise KeyboardInterrupt  # before the loop runs (imports, set-up): the same quiet exit
 
 
+def is_stop(exc: BaseException) -> bool:
+    """Whether ``exc`` is a stop signal's KeyboardInterrupt, or wraps one.
+
+    Python 3.11 wraps an exception raised in a descriptor's ``__set_name__`` in a RuntimeError:
+    a stop that lands while a dataclass is being built (an actor process just spawned, importing
+    the messages) comes out as "RuntimeError: Error calling __set_name__", caused by the
+    KeyboardInterrupt. It is the same quiet stop.
+    """
+    seen: set[int] = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ if exc.__cause__ is not None else (
+            None if exc.__suppress_context__ else exc.__context__)
+    return False
+
+
 def _quiet_unraisable(unraisable) -> None:
     # a stop that lands in a weakref callback or finaliser (an import's module lock, say) cannot
     # propagate: Python would print "Exception ignored ... KeyboardInterrupt" and go on. It is
@@ -74,8 +92,10 @@ def run_command(main: Callable[[], Awaitable[int]]) -> int:
     before = {sig: signal.getsignal(sig) for sig in STOP_SIGNALS}
     try:
         return asyncio.run(runner())
-    except KeyboardInterrupt:
-        return 0
+    except BaseException as exc:
+        if is_stop(exc):
+            return 0
+        raise
     finally:
         # closing the loop puts SIGTERM back to its default, which would kill what is still to be
         # cleaned up after the loop (a command's temporary folder): the handlers of before again

@@ -60,3 +60,31 @@ def test_a_stop_after_the_loop_lets_the_command_clean_up():
     p = subprocess.run([sys.executable, "-c", AFTER_THE_LOOP], capture_output=True, text=True, timeout=20)
     tmp = p.stdout.strip()
     assert (p.returncode, p.stderr) == (0, "") and tmp and not os.path.exists(tmp)
+
+
+def test_a_stop_is_known_bare_or_wrapped_and_nothing_else_is_taken_for_one():
+    from kerberos.stack.signals import is_stop
+
+    def raised(fn):
+        try:
+            fn()
+        except BaseException as exc:  # noqa: BLE001 - the exception is the result
+            return exc
+
+    def wrapped():  # as Python 3.11 wraps what a __set_name__ raises
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as ki:
+            raise RuntimeError("Error calling __set_name__") from ki
+
+    def cleanup_error_during_stop():
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt:
+            raise SystemExit(2) from None  # the stop is suppressed: a real exit of its own
+
+    assert is_stop(KeyboardInterrupt())
+    assert is_stop(raised(wrapped))
+    assert not is_stop(RuntimeError("a genuine error"))
+    assert not is_stop(raised(cleanup_error_during_stop))
+    assert not is_stop(SystemExit(0))
