@@ -30,6 +30,7 @@ from kerberos.world.track import MIN_SIGMA_M, SlidingLinearModel, SlidingParabol
 
 MODELS = ("linear", "parabolic", "parabolic3d", "kalman")
 KICK_TIME_STEPS = 20  # the grid a kick's time is sought on between the old track and the new
+LAUNCH_SIGMAS = 2.0  # a kick's new points this many of their errors above its origin on the floor: into the air
 UNKNOWN_VAR_MPS2 = 25.0  # velocity variance of a track too young to fit (5 m/s sigma)
 
 
@@ -594,6 +595,20 @@ class BallTrack:
         p0 = [pa[k] + va[k] * (tk - t_old) for k in range(3)]
         p0[2] = max(p0[2], self.ball_radius_m)
         self._refit([(tk, *p0, sigma0)] + pts)
+        if self._launched_from_floor(p0[2], pts):
+            self._model.launch()
+
+    def _launched_from_floor(self, z0: float, pts) -> bool:
+        """A kick into the air: from an origin on the floor, every new point above it by more
+        than ``LAUNCH_SIGMAS`` of its error and the newest above the airborne margin. The
+        origin at rolling height and the first points of a lob outvote the one high point (the
+        track took the lob's next point for a rolling ball's and reset: seen in the prediction
+        bench once the ball was seen lying before the kick)."""
+        launch = getattr(self._model, "launch", None)
+        if launch is None or self._model.airborne or z0 > self.ball_radius_m + self.cfg.airborne_margin_m:
+            return False
+        return (len(pts) >= 2 and all(p[3] - z0 > LAUNCH_SIGMAS * p[4] for p in pts)
+                and pts[-1][3] > self.ball_radius_m + self.cfg.airborne_margin_m)
 
     def _kick_time_from_path(self, pts, t_old: float, pa, va, least: float) -> float | None:
         """When the new points' own line times nothing, and the old track was seen at most

@@ -46,6 +46,7 @@ class Parabolic3DModel:
         self._high: deque[bool] = deque()  # per window point: above rolling height + margin
         self._n_high = 0
         self._prior: bl.State | None = None  # the bounced state a young window starts from
+        self._launched = False  # a kick from the floor into the air (``launch``), while the window is young
         self._t_last = 0.0
         self._state: bl.State | None = None  # cache of the state at the newest point
 
@@ -67,6 +68,8 @@ class Parabolic3DModel:
         if self._prior is not None:
             return self._prior[6] > 0.0
         n = len(self._high)
+        if self._launched and n <= self.min_points:
+            return True
         return n > 0 and self._n_high >= max(min(2, n), n // 3)
 
     def add(self, t_s: float, x: float, y: float, z: float, sigma_m: float = 0.0) -> None:
@@ -87,6 +90,13 @@ class Parabolic3DModel:
         if len(self._high) > self.n_points:
             self._n_high -= self._high.popleft()
         self._t_last = t_s
+        self._state = None
+
+    def launch(self) -> None:
+        """The window is a kick into the air from a point on the floor (its first point, the
+        kick's origin): in the air from now, while the window is too young to vote (a lob's
+        origin at rolling height and two points after it, only one of them yet above the margin)."""
+        self._launched = True
         self._state = None
 
     def _landing_state(self) -> bl.State:

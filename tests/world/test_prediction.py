@@ -325,3 +325,32 @@ def test_a_deflection_starts_where_the_ball_left_its_old_track(model):
     n_anchor, v = first_ready(0.2)
     assert n_anchor == n_plain - 1
     assert v == pytest.approx((0.0, 4.0), abs=0.05)
+
+
+def _lie_then_lob(track, v0=(-6.5, -2.9, 3.0), n_after=3, n_still=12, kick_after_s=0.010):
+    """A ball lying at (1, 1) for ``n_still`` frames, lobbed with ``v0`` ``kick_after_s`` after the
+    last still frame, seen ``n_after`` times in its flight (noiseless); the kick's time in seconds."""
+    kick_t = (n_still - 1) * DT + kick_after_s
+    for i in range(n_still + n_after):
+        t = i * DT
+        x, y, z = (1.0, 1.0, R) if t < kick_t else _flight(t - kick_t, (1.0, 1.0, R), v0)
+        track.add(T0_NS + round(t * NS), x, y, z, sigma_m=0.02)
+    return kick_t
+
+
+def test_a_lob_from_rest_is_in_the_air_from_its_origin_on():
+    """Its origin on the floor and two points after it, only the second of them above the
+    airborne margin: the track is in the air, not a rolling ball that the lob's next point
+    would reset (the prediction bench, once it showed the ball lying before the kick, found
+    lobs reset at their third frame and no landing 0.5 s before it)."""
+    v0 = (-6.5, -2.9, 3.0)
+    track = BallTrack(TrackConfig(), R)
+    kick_t = _lie_then_lob(track, v0, n_after=2)
+    assert track.resets == 1 and track.airborne
+    kick_t = _lie_then_lob(track := BallTrack(TrackConfig(), R), v0, n_after=3)
+    assert track.resets == 1 and track.airborne
+    t_land = _land_time(R, v0[2])
+    truth = _flight(t_land, (1.0, 1.0, R), v0)
+    land = track.landing(T0_NS + round((kick_t + 3 * DT) * NS))
+    assert land is not None and math.hypot(land[1] - truth[0], land[2] - truth[1]) < 0.05
+
