@@ -49,6 +49,16 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number of seconds: {text!r}") from None
+    if not 0.0 <= value <= 60.0:
+        raise argparse.ArgumentTypeError(f"must be between 0 and 60 s, got {value:g}")
+    return value
+
+
 def _bus_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
                    help="zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable; a TCP one "
@@ -363,6 +373,8 @@ def _bench_parser(sub) -> None:
     pr.add_argument("--json", type=Path, help="write the figures as JSON")
     pr.add_argument("--png", type=Path, help="write error against time to impact as PNG")
     pr.add_argument("--timing-points", type=_positive_int, default=2000, help="points per cost measurement")
+    pr.add_argument("--pre-kick-s", type=_seconds, default=0.5,
+                    help="seconds of the ball lying at the kick point seen before each shot (0: seen from the kick)")
     sv = what.add_parser("saves", help="the saves suite: the seed's keeper, the project's and the oracle")
     sv.add_argument("--seed", type=int, default=1, help="seed of the suite")
     sv.add_argument("--shots", type=_positive_int, help="play a stratified part of the suite")
@@ -389,7 +401,7 @@ def _bench_predict(args) -> int:
     from kerberos.bench import predict, predict_plot, predict_report
 
     result = predict.run(n_shots=args.shots, seed=args.seed, timing_points=args.timing_points,
-                         progress=_progress_line)
+                         progress=_progress_line, pre_kick_s=args.pre_kick_s)
     sys.stderr.write("\n")
     print(predict_report.format_table(result))
     if args.json:

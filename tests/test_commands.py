@@ -141,6 +141,7 @@ def _busy_port():
     (["watch", "--robot", "nobody_here"], "no local match of robot 'nobody_here'"),
     (["coach", "--http", "localhost", "--connect", "tcp/127.0.0.1:9"], "web address 'localhost'"),
     (["coach", "--http", "localhost"], "web address 'localhost'"),  # named before the local matches are looked for
+    (["bench", "predict", "--pre-kick-s", "-1"], "--pre-kick-s: must be between 0 and 60 s"),
 ])
 def test_an_error_a_user_can_cause_is_one_line_and_exit_2(tmp_path, argv, words):
     busy = _busy_port()

@@ -42,15 +42,25 @@ MISMATCHED = ("parabolic3d_mismatched", TrackConfig(model="parabolic3d", ballist
     restitution=0.5, tangential_keep=0.7, roll_decel_mps2=0.3, roll_drag_per_s=0.1)))
 
 
+PRE_KICK_S = 0.5  # the ball seen lying where it is kicked from this long before the kick
+
+
 def run(n_shots: int = 400, seed: int = 11, windows: tuple[int, ...] = WINDOWS, timing_points: int = 2000,
-        noise_scale: float = 1.0, progress: Callable[[str], None] | None = None) -> dict:
-    """Both parts; ``progress`` gets a short status line now and then."""
+        noise_scale: float = 1.0, progress: Callable[[str], None] | None = None,
+        pre_kick_s: float = PRE_KICK_S) -> dict:
+    """Both parts; ``progress`` gets a short status line now and then.
+
+    A keeper sees the ball before it is kicked: each track is fed ``pre_kick_s`` of the ball
+    lying at the kick point first (the track's kick detection and its kick origin, seed 5.2.4,
+    then act as in a match); errors are counted from the kick on either way. 0: the track's
+    first frame is the shot's first.
+    """
     field = FieldConfig()
     x_line = field.our_goal_line_x_m + PlannerConfig().base_line_dist_m
     eye = (x_line, 0.0, RobotConfig().head_height_m)
     frame_hz = VisionConfig().frame_rate_hz
     cost = timing(timing_points, x_line, field.ball_radius_m, progress)
-    rng = np.random.default_rng(seed)
+    rng, rng_pre = np.random.default_rng(seed), np.random.default_rng(seed + 7)
     shots = [(s, None) for s in seeded_shots(n_shots, seed, field)]
     shots += [(s, "clearance") for s in pt.clearances(max(1, n_shots // 4), seed, field, x_line)]
     paths, frames = [], []
@@ -59,7 +69,7 @@ def run(n_shots: int = 400, seed: int = 11, windows: tuple[int, ...] = WINDOWS, 
         cross = path.crossing(x_line)
         t_end = cross[0] if cross else path.t[-1]
         paths.append(path)
-        frames.append(pt.observe(path, rng, frame_hz, eye, t_end, noise_scale))
+        frames.append(pt.observe(path, rng, frame_hz, eye, t_end, noise_scale, pre_kick_s, rng_pre))
         if progress and (i + 1) % 50 == 0:
             progress(f"paths {i + 1}/{len(shots)}")
     runs = [(m, w, TrackConfig(model=m, n_points=w)) for m in MODELS
@@ -71,7 +81,7 @@ def run(n_shots: int = 400, seed: int = 11, windows: tuple[int, ...] = WINDOWS, 
             progress(f"errors {name} window {window} ({k + 1}/{len(runs)})")
         errors[(name, window)] = _errors(cfg, paths, frames, x_line, field.ball_radius_m)
     return report.summary(cost, errors, paths, dict(
-        shots=n_shots, seed=seed, frame_hz=frame_hz, x_line_m=x_line, eye_m=list(eye), windows=list(windows),
+        shots=n_shots, seed=seed, pre_kick_s=pre_kick_s, frame_hz=frame_hz, x_line_m=x_line, eye_m=list(eye), windows=list(windows),
         noise={"core_rel_sigma": pt.CORE_REL * noise_scale, "tail_rel_sigma": pt.TAIL_REL * noise_scale,
                "tail_fraction": pt.TAIL_FRACTION, **pt.realised_noise(frames, paths)}))
 
@@ -192,16 +202,18 @@ def _errors(cfg: TrackConfig, paths: list, frames: list, x_line: float, r: float
     for path, f in zip(paths, frames):
         track = BallTrack(cfg, r)
         cross = path.crossing(x_line)
-        rec = {"kind": path.kind, "t": f.t_s, "cross": cross, "ey": [], "ez": [], "land": [],
+        rec = {"kind": path.kind, "t": f.t_s[f.kicked:], "cross": cross, "ey": [], "ez": [], "land": [],
                "first_landing": path.landings[0][0] if path.landings else None}
         for k in range(f.t_s.size):
             t_ns = int(f.t_ns[k])
             track.add(t_ns, *(float(c) for c in f.xyz[k]), sigma_m=float(f.sigma_m[k]))
+            if k < f.kicked:
+                continue  # the ball lying before the kick: nothing to predict yet
             c = track.crossing_x(x_line, t_ns) if cross else None
             rec["ey"].append(abs(c[1] - cross[1]) if c else math.inf)
             rec["ez"].append(abs(c[2] - cross[2]) if c else math.inf)
             truth = path.next_landing(float(f.t_s[k])) if cfg.model in LANDING_MODELS else None
-            if truth is not None and k + 1 >= MIN_SEEN:
+            if truth is not None and k - f.kicked + 1 >= MIN_SEEN:
                 land = track.landing(t_ns)
                 err = math.hypot(land[1] - truth[1], land[2] - truth[2]) if land else math.inf
                 rec["land"].append((truth[0], truth[0] - float(f.t_s[k]), err))

@@ -102,36 +102,53 @@ def true_path(shot: Shot, field: FieldConfig, x_end_m: float, kind: str | None =
 
 @dataclass(frozen=True)
 class Frames:
-    """What the stereo reports of one path: capture times (ns) and noisy centres."""
+    """What the stereo reports of one path: capture times (ns) and noisy centres.
+
+    The first ``kicked`` frames are of the ball lying where it is kicked from, before the kick
+    (negative ``t_s``); the others follow the shot.
+    """
 
     t_ns: np.ndarray  # shape (n,), int64
     t_s: np.ndarray  # the same in seconds since the shot
     xyz: np.ndarray  # shape (n, 3), measured
     sigma_m: np.ndarray  # shape (n,), the reported (core) error
     dist_m: np.ndarray  # shape (n,), true distance from the keeper's head
+    kicked: int = 0  # index of the first frame at or after the kick
+
+
+def _noisy(true: np.ndarray, rng: np.random.Generator, eye_m, noise_scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """(measured, distance) of true centres with the default noise times ``noise_scale``."""
+    dist = np.linalg.norm(true - np.asarray(eye_m), axis=1)
+    rel = np.where(rng.random(len(true)) < TAIL_FRACTION, TAIL_REL, CORE_REL) * noise_scale
+    return true + rng.normal(size=true.shape) * (rel * dist)[:, None], dist
 
 
 def observe(path: TruePath, rng: np.random.Generator, frame_hz: float, eye_m: tuple[float, float, float],
-            t_end_s: float, noise_scale: float = 1.0) -> Frames:
-    """Frames from a random phase up to ``t_end_s``, with the default noise times ``noise_scale``."""
+            t_end_s: float, noise_scale: float = 1.0, pre_kick_s: float = 0.0,
+            rng_pre: np.random.Generator | None = None) -> Frames:
+    """Frames from a random phase up to ``t_end_s``, with the default noise times ``noise_scale``;
+    before them, at the same rate, ``pre_kick_s`` of the ball lying where it is kicked from (its
+    noise drawn from ``rng_pre``, so that the shot's own frames are the same with or without)."""
     every = max(1, round(1.0 / (frame_hz * STEP_S)))
     first = int(rng.integers(0, every))
     idx = np.arange(first, path.t.size, every)
     idx = idx[path.t[idx] <= t_end_s]
-    true = path.xyz[idx]
-    dist = np.linalg.norm(true - np.asarray(eye_m), axis=1)
-    rel = np.where(rng.random(idx.size) < TAIL_FRACTION, TAIL_REL, CORE_REL) * noise_scale
-    meas = true + rng.normal(size=true.shape) * (rel * dist)[:, None]
+    meas, dist = _noisy(path.xyz[idx], rng, eye_m, noise_scale)
     t_s = path.t[idx]
+    n_pre = int(pre_kick_s * frame_hz)
+    if n_pre > 0:
+        t_pre = t_s[0] - np.arange(n_pre, 0, -1) * every * STEP_S
+        m_pre, d_pre = _noisy(np.repeat(path.xyz[:1], n_pre, axis=0), rng_pre or rng, eye_m, noise_scale)
+        t_s, meas, dist = np.concatenate([t_pre, t_s]), np.concatenate([m_pre, meas]), np.concatenate([d_pre, dist])
     t_ns = np.round(t_s * 1e9).astype(np.int64) + 10**12  # an arbitrary monotonic start
-    return Frames(t_ns, t_s, meas, CORE_REL * noise_scale * dist, dist)
+    return Frames(t_ns, t_s, meas, CORE_REL * noise_scale * dist, dist, max(n_pre, 0))
 
 
 def realised_noise(frames: list[Frames], paths: list[TruePath]) -> dict:
     """p50 / p95 of the 3D error over distance actually drawn (a check of the mixture)."""
     rel = []
     for f, p in zip(frames, paths):
-        true = np.array([p.xyz[int(round(t / STEP_S))] for t in f.t_s])
+        true = np.array([p.xyz[max(0, int(round(t / STEP_S)))] for t in f.t_s])  # before the kick: where it lay
         err = np.linalg.norm(f.xyz - true, axis=1)
         rel.append(err / np.maximum(f.dist_m, 1e-9))
     r = np.concatenate(rel) if rel else np.zeros(1)

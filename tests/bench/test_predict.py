@@ -59,3 +59,23 @@ def test_a_frame_taken_in_the_step_of_a_bounce_is_at_that_bounce():
     assert path.next_landing(0.5) == (0.5, -3.0, 0.2)
     assert path.next_landing(0.51) == (0.9, -4.0, 0.5)
     assert path.next_landing(0.95) is None
+
+
+def test_the_ball_is_seen_lying_before_the_kick_and_the_shot_is_counted_from_the_kick():
+    """``pre_kick_s``: frames of the ball where it is kicked from, at the cameras' rate, before
+    the shot's own frames, which are the same with or without them; errors count from the kick."""
+    from kerberos.sim.shots import seeded_shots
+    from kerberos.world.field import FieldConfig
+
+    field = FieldConfig()
+    path = pt.true_path(seeded_shots(1, 5, field)[0], field, -5.0)
+    eye = (-4.0, 0.0, 0.6)
+    plain = pt.observe(path, np.random.default_rng(1), 25.0, eye, 1.0)
+    seen = pt.observe(path, np.random.default_rng(1), 25.0, eye, 1.0, pre_kick_s=0.5,
+                      rng_pre=np.random.default_rng(2))
+    assert plain.kicked == 0 and seen.kicked == 12
+    assert np.array_equal(seen.xyz[12:], plain.xyz) and np.array_equal(seen.t_s[12:], plain.t_s)
+    assert np.all(seen.t_s[:12] < 0.0) and np.allclose(np.diff(seen.t_s), 0.04)
+    assert np.all(np.linalg.norm(seen.xyz[:12] - path.xyz[0], axis=1) < 0.5)
+    rec = predict._errors(TrackConfig(), [path], [seen], -4.0, field.ball_radius_m)[0]
+    assert len(rec["ey"]) == len(rec["t"]) == plain.t_s.size
