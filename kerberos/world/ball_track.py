@@ -604,8 +604,8 @@ class BallTrack:
         origin at rolling height and the first points of a lob outvote the one high point (the
         track took the lob's next point for a rolling ball's and reset: seen in the prediction
         bench once the ball was seen lying before the kick)."""
-        launch = getattr(self._model, "launch", None)
-        if launch is None or self._model.airborne or z0 > self.ball_radius_m + self.cfg.airborne_margin_m:
+        if (not hasattr(self._model, "launch") or self._model.airborne
+                or z0 > self.ball_radius_m + self.cfg.airborne_margin_m):
             return False
         return (len(pts) >= 2 and all(p[3] - z0 > LAUNCH_SIGMAS * p[4] for p in pts)
                 and pts[-1][3] > self.ball_radius_m + self.cfg.airborne_margin_m)
