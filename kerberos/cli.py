@@ -373,8 +373,8 @@ def _bench_parser(sub) -> None:
     pr.add_argument("--json", type=Path, help="write the figures as JSON")
     pr.add_argument("--png", type=Path, help="write error against time to impact as PNG")
     pr.add_argument("--timing-points", type=_positive_int, default=2000, help="points per cost measurement")
-    pr.add_argument("--pre-kick-s", type=_seconds, default=0.5,
-                    help="seconds of the ball lying at the kick point seen before each shot (0: seen from the kick)")
+    pr.add_argument("--pre-kick-s", type=_seconds,
+                    help="seconds of the ball lying at the kick point seen before each shot (default 0.5; 0: seen from the kick)")
     sv = what.add_parser("saves", help="the saves suite: the seed's keeper, the project's and the oracle")
     sv.add_argument("--seed", type=int, default=1, help="seed of the suite")
     sv.add_argument("--shots", type=_positive_int, help="play a stratified part of the suite")
@@ -401,7 +401,8 @@ def _bench_predict(args) -> int:
     from kerberos.bench import predict, predict_plot, predict_report
 
     result = predict.run(n_shots=args.shots, seed=args.seed, timing_points=args.timing_points,
-                         progress=_progress_line, pre_kick_s=args.pre_kick_s)
+                         progress=_progress_line,
+                         pre_kick_s=predict.PRE_KICK_S if args.pre_kick_s is None else args.pre_kick_s)
     sys.stderr.write("\n")
     print(predict_report.format_table(result))
     if args.json:
